@@ -5,15 +5,14 @@ plane, so gravity is zero unless a vertical mounting is asked for.
 """
 from __future__ import annotations
 
+from .. import seed000
+from ..contract import UARM_JOINTS
 from .planar_chain import LinkParameters, PlanarChain, with_tip_payload
 
-#: Seed 000, Table 1 (m_i kg, I_i kg·m², l_i m, l_ci m), base to tip.
-TABLE_1 = (
-    LinkParameters(mass=0.850, inertia=0.0075, length=0.203, com=0.096),
-    LinkParameters(mass=0.850, inertia=0.0075, length=0.203, com=0.096),
-    LinkParameters(mass=0.625, inertia=0.0060, length=0.203, com=0.077),
-)
-JOINT_NAMES = ("joint1", "joint2", "joint3")
+#: Seed 000, Table 1 (:data:`uarm_control.seed000.TABLE_1`), base to tip.
+TABLE_1 = tuple(LinkParameters(mass=m, inertia=inertia, length=length, com=com)
+                for m, inertia, length, com in seed000.TABLE_1)
+JOINT_NAMES = UARM_JOINTS
 #: Motor torque limit (N·m) per joint of the emulated rig; see docs/assumptions.md.
 TORQUE_LIMIT = (2.0, 2.0, 2.0)
 #: Unknown payload (kg) at the tip of link 3 in the plant's true model (model mismatch).

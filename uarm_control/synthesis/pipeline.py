@@ -14,6 +14,7 @@ from typing import Callable
 
 import numpy as np
 
+from .. import seed000
 from .discretize import (SampledDataNorms, c2d_tustin, c2d_zoh, d2c_tustin,
                          discrete_design_plant, residualize_states, sampled_data_norms,
                          weight_band_error)
@@ -90,7 +91,7 @@ class DesignOptions:
     timeout: float = 60.0
 
 
-def seed_mixed_weights(phase: int, phase2_e2: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+def seed_mixed_weights(phase: int, phase2_e2: float = seed000.PHASE2_E2_READING) -> tuple[np.ndarray, np.ndarray]:
     """``E1``, ``E2`` of the mixed design (seed 000, after Table 4), phase 2 repaired.
 
     Phase 1 as printed: ``E1 = [[1, 0, 0, −1], [0, 0, 0, 0]]``, ``E2 = [0, 0.01]ᵀ``.
@@ -99,12 +100,12 @@ def seed_mixed_weights(phase: int, phase2_e2: float = 0.01) -> tuple[np.ndarray,
     ``E2 = [[0, 0], [0, 0], [e, 0], [0, e]]`` gives ``R2 = e² I₂ > 0`` with ``E1ᵀ E2 = 0``.
     """
     if phase == 1:
-        return np.array([[1.0, 0.0, 0.0, -1.0], [0.0, 0.0, 0.0, 0.0]]), np.array([[0.0], [0.01]])
+        return np.array(seed000.E1_PHASE1), np.array(seed000.E2_PHASE1)
     if phase == 2:
-        E1 = np.zeros((4, 8))
-        E1[0, [0, 4, 6]] = [1.0, -1000.0, -1.0]
-        E1[1, [1, 5, 7]] = [1.0, -1000.0, -1.0]
-        E2 = np.zeros((4, 2))
+        E1 = np.zeros(seed000.E1_PHASE2_SHAPE)
+        for row, column, value in seed000.E1_PHASE2_ENTRIES:
+            E1[row, column] = value
+        E2 = np.zeros((seed000.E1_PHASE2_SHAPE[0], 2))
         E2[2, 0] = E2[3, 1] = phase2_e2
         return E1, E2
     raise ValueError("phase must be 1 or 2")

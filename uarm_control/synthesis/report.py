@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import seed000
 from .generalized_plant import build_generalized_plant
 from .hinf import hinfsyn
 from .lti import SS, lft_lower
@@ -17,8 +18,7 @@ from .weights import (performance_weight_value, seed_phase_parameters,
 __all__ = ["sensitivity_studies", "make_figures", "render_report", "SEED_TABLE5"]
 
 #: Seed 000, Table 5 (γ values as printed)
-SEED_TABLE5 = {1: dict(hinf=1.43, h2hinf=1.05, mu=[1.43, 0.99]),
-               2: dict(hinf=0.94, h2hinf=0.999, mu=[0.94, 0.92])}
+SEED_TABLE5 = seed000.TABLE_5
 
 KV_SWEEP = (2.0, 5.0, 2.0 * np.sqrt(20.0), 10.0, 15.0, 20.0, 25.0, 30.0, 40.0)
 

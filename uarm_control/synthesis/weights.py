@@ -22,6 +22,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .. import seed000
+
 __all__ = [
     "PhaseParameters",
     "seed_phase_parameters",
@@ -34,12 +36,11 @@ __all__ = [
     "PHASE1_KV_DEFAULT",
 ]
 
-#: Table 3 prints ``0.01`` in a column headed ``ε (%)``; the value used is ``0.01 %``, i.e.
-#: ``ε = 1e-4`` (see docs/assumptions.md, *Synthesis*).
-SEED_EPSILON_PERCENT: float = 0.01
+#: Table 3's ``ε (%)`` as read (:data:`uarm_control.seed000.EPSILON_PERCENT`).
+SEED_EPSILON_PERCENT: float = seed000.EPSILON_PERCENT
 
-#: Table 2 lost the phase-1 ``Kv``; the value chosen (docs/assumptions.md, *Synthesis*).
-PHASE1_KV_DEFAULT: float = 20.0
+#: Table 2 lost the phase-1 ``Kv``; the value chosen (:data:`uarm_control.seed000.PHASE1_KV_READING`).
+PHASE1_KV_DEFAULT: float = seed000.PHASE1_KV_READING
 
 
 @dataclass(frozen=True)
@@ -102,17 +103,13 @@ def seed_phase_parameters(phase: int, *, kv_phase1: float = PHASE1_KV_DEFAULT,
     -------
     PhaseParameters
     """
+    if phase not in (1, 2):
+        raise ValueError(f"phase must be 1 or 2, got {phase!r}")
     e = SEED_EPSILON_PERCENT / 100.0 if eps is None else float(eps)
-    if phase == 1:
-        return PhaseParameters(
-            phase=1, Kp=(20.0,), Kv=(float(kv_phase1),), Ms=1.1, wb=1.0, eps=e,
-            Mu=20.0, wbc=1e6, eps1=1.0,
-            notes=("Kv missing in seed Table 2: chosen value",))
-    if phase == 2:
-        return PhaseParameters(
-            phase=2, Kp=(10.0, 20.0), Kv=(5.0, 20.0), Ms=1.5, wb=1.0, eps=e,
-            Mu=50.0, wbc=1e6, eps1=1.0)
-    raise ValueError(f"phase must be 1 or 2, got {phase!r}")
+    Kv = (float(kv_phase1),) if phase == 1 else seed000.TABLE_2_KV[2]
+    notes = ("Kv missing in seed Table 2: chosen value",) if phase == 1 else ()
+    return PhaseParameters(phase=phase, Kp=seed000.TABLE_2_KP[phase], Kv=Kv, eps=e,
+                           **seed000.TABLE_3[phase], **seed000.TABLE_4[phase], notes=notes)
 
 
 def performance_weight_value(s: complex | np.ndarray, Ms: float, wb: float, eps: float):

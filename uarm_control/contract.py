@@ -1,0 +1,132 @@
+"""Every name of the external contract (``shared/INTERFACES.md``), defined once.
+
+Topics, their message types, services, node names, the controller's phase values, the laws and
+disturbance profiles, the stamp label of a stamped disturbance and the lockstep/realtime modes.
+Pure data, no rclpy: the nodes, the recorder, scoring, the harness and the tests import these
+names from here (``test/test_contract.py`` fails if a name is spelled as a literal elsewhere in
+the package). Names marked *ours* are additions to the contract, documented in ``README.md``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Any
+
+# -- topics -----------------------------------------------------------------------------------------
+JOINT_STATES = "/joint_states"
+COMMANDS = "/effort_controller/commands"
+DISTURBANCE = "/uarm/disturbance"
+REFERENCE = "/uarm/controller/reference"
+PHASE = "/uarm/controller/phase"
+CLOCK = "/clock"
+#: *Ours*: actuator status of the plant (brake / pending / motor per joint), transient local.
+ACTUATORS = "/uarm/actuators"
+
+#: ROS 2 type of each topic (``pkg/msg/Type``).
+TOPIC_TYPES: dict[str, str] = {
+    JOINT_STATES: "sensor_msgs/msg/JointState",
+    COMMANDS: "std_msgs/msg/Float64MultiArray",
+    DISTURBANCE: "std_msgs/msg/Float64MultiArray",
+    REFERENCE: "sensor_msgs/msg/JointState",
+    PHASE: "std_msgs/msg/UInt8",
+    CLOCK: "rosgraph_msgs/msg/Clock",
+    ACTUATORS: "sensor_msgs/msg/JointState",
+}
+
+# -- services ---------------------------------------------------------------------------------------
+RESET_SERVICE = "/uarm/reset"
+#: *Ours*: starts the experiment of a controller run with ``autostart:=false`` (std_srvs/Trigger).
+START_SERVICE = "/uarm/controller/start"
+
+
+def brake_service(joint: str) -> str:
+    """``/uarm/<joint>/brake`` (std_srvs/SetBool): ``true`` engages, ``false`` releases."""
+    return f"/uarm/{joint}/brake"
+
+
+def motor_service(joint: str) -> str:
+    """``/uarm/<joint>/motor`` (std_srvs/SetBool): enables / disables that joint's motor."""
+    return f"/uarm/{joint}/motor"
+
+
+# -- nodes ------------------------------------------------------------------------------------------
+PLANT_NODE = "uarm_plant"
+#: *Ours*: the plant's companion node that serves its brake / motor / reset services.
+PLANT_SERVICES_NODE = "uarm_plant_services"
+CONTROLLER_NODE = "uarm_controller"
+DISTURBANCE_NODE = "uarm_disturbance"
+RECORDER_NODE = "uarm_recorder"
+
+#: Executable (console script) of each node.
+EXECUTABLES: dict[str, str] = {PLANT_NODE: "plant_sim", CONTROLLER_NODE: "controller",
+                               DISTURBANCE_NODE: "disturbance", RECORDER_NODE: "recorder"}
+
+# -- values -----------------------------------------------------------------------------------------
+#: Joints of the UArm II, base to tip.
+UARM_JOINTS: tuple[str, str, str] = ("joint1", "joint2", "joint3")
+
+#: Plant modes.
+LOCKSTEP = "lockstep"
+REALTIME = "realtime"
+PLANT_MODES: tuple[str, ...] = (LOCKSTEP, REALTIME)
+
+#: The ``law`` values of the controller: computed torque alone, then the seed-000 robust laws.
+COMPUTED_TORQUE = "ct"
+ROBUST_LAWS: tuple[str, ...] = ("h2", "hinf", "h2hinf", "mu")
+LAWS: tuple[str, ...] = (COMPUTED_TORQUE, *ROBUST_LAWS)
+
+#: The ``profile`` values of the disturbance node (seed 000, eqs. 26–27).
+NO_DISTURBANCE = "none"
+DISTURBANCE_PROFILES: tuple[str, ...] = (NO_DISTURBANCE, "td1", "td2")
+
+#: Label prefix of a stamped disturbance: ``layout.dim[0].label = "stamp_ns=<plant stamp in ns>"``.
+DISTURBANCE_STAMP_PREFIX = "stamp_ns="
+
+
+def disturbance_stamp_label(stamp_ns: int) -> str:
+    """The ``layout.dim[0].label`` of a disturbance that answers the state stamped ``stamp_ns``."""
+    return f"{DISTURBANCE_STAMP_PREFIX}{int(stamp_ns)}"
+
+
+def parse_disturbance_stamp_label(label: str) -> int | None:
+    """The plant stamp (ns) in a disturbance label, ``None`` if the label carries none."""
+    if not label.startswith(DISTURBANCE_STAMP_PREFIX):
+        return None
+    try:
+        return int(label[len(DISTURBANCE_STAMP_PREFIX):])
+    except ValueError:
+        return None
+
+
+class Phase(IntEnum):
+    """Values of ``/uarm/controller/phase`` (std_msgs/UInt8)."""
+
+    IDLE = 0
+    PHASE1 = 1
+    PHASE2 = 2
+    DONE = 3
+    FAULT = 255
+
+
+# -- parameters -------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One ROS parameter of a node: name, default (its type fixes the parameter type), description.
+
+    The node shells declare these; the ROS-free experiment reads the same specs, so both take the
+    same defaults.
+    """
+
+    name: str
+    default: Any
+    description: str
+
+
+def parameter_defaults(specs: list[ParameterSpec] | tuple[ParameterSpec, ...]) -> dict[str, Any]:
+    """``{name: default}`` of ``specs``."""
+    return {spec.name: spec.default for spec in specs}
+
+
+def split_names(text: str) -> list[str]:
+    """``"joint1, joint3"`` → ``["joint1", "joint3"]`` (empty entries dropped)."""
+    return [part.strip() for part in text.split(",") if part.strip()]
