@@ -9,7 +9,7 @@ import os
 
 import pytest
 
-from uarm_control.runs.domain import private_domain
+from uarm_control.harness.domain import private_domain
 
 # Must be set before any rclpy context is initialised: discovery stays on this host.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

@@ -10,8 +10,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from uarm_control.nodes.common import COMMANDS, DISTURBANCE, JOINT_STATES, RELIABLE_QOS, make_executor
-from uarm_control.nodes.lockstep import StampGate
+from uarm_control.contract import COMMANDS, DISTURBANCE, JOINT_STATES
+from uarm_control.nodes.common import RELIABLE_QOS, make_executor, ns_from_stamp
+from uarm_control.sim.lockstep import StampGate
 
 
 class Harness:
@@ -71,7 +72,7 @@ class LockstepProbe(Node):
 
     def _on_state(self, msg: JointState) -> None:
         self.all_messages += 1
-        if not self.gate.first_time(msg.header.stamp):
+        if not self.gate.first_time(ns_from_stamp(msg.header.stamp)):
             return
         self.states.append(msg)
         command = self.policy(msg)

@@ -13,12 +13,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt8
 
 from ros_helpers import Harness
+from uarm_control.experiment import run_apa
+from uarm_control.laws import ApaExperiment, load_law
 from uarm_control.laws.disturbances import tau_d1, tau_d2
-from uarm_control.nodes.common import (DISTURBANCE, JOINT_STATES, LATCHED_QOS, PHASE, REFERENCE, RELIABLE_QOS,
-                                       disturbance_stamp, ns_from_stamp)
-from uarm_control.nodes.controller import LAWS
-from uarm_control.runs.inprocess import RunSpec, run_experiment
-from uarm_control.runs.processes import stop_process
+from uarm_control.models import build_model
+from uarm_control.sim.rig import RigConfig, RigSimulator
+from uarm_control.contract import DISTURBANCE, JOINT_STATES, LAWS, PHASE, REFERENCE
+from uarm_control.experiment import ExperimentParameters
+from uarm_control.harness.inprocess import RunSpec, run_experiment
+from uarm_control.harness.processes import stop_process
+from uarm_control.nodes.common import LATCHED_QOS, RELIABLE_QOS, disturbance_stamp, ns_from_stamp
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = np.radians([30.0, 20.0, 10.0])
@@ -54,8 +58,9 @@ def run(domain_id, law="ct", disturbance="none", design_file="", plant=None):
         collector["node"] = Collector(context)
         return collector["node"]
 
-    spec = RunSpec(law=law, disturbance=disturbance, design_file=str(design_file),
-                   plant={**EXPERIMENT_PLANT, **(plant or {})})
+    spec = RunSpec(ExperimentParameters(plant={**EXPERIMENT_PLANT, **(plant or {})},
+                                        controller={"law": law, "design_file": str(design_file)},
+                                        disturbance={"profile": disturbance}))
     outcome = run_experiment(spec, domain_id=domain_id, extra_nodes=[make])
     return outcome, collector["node"]
 
@@ -154,16 +159,10 @@ def test_realtime_run_with_separate_processes_completes(domain_id, ros_context, 
 
 def test_ros_lockstep_run_equals_the_bare_loop_bit_for_bit(domain_id, design_file):
     """The nodes compute exactly what the ROS-free loop computes: messaging adds no error."""
-    from uarm_control.laws import ApaExperiment
-    from uarm_control.models import build_model
-    from uarm_control.nodes.controller import load_law
-    from uarm_control.runs.bare import run_apa
-    from uarm_control.sim.rig import RigConfig, RigSimulator
-
     _, c = run(domain_id, "h2hinf", "td1", design_file=design_file)
-    gains, robust = load_law("h2hinf", str(design_file), 1e-3)
+    law = load_law("h2hinf", str(design_file), 1e-3)
     sim = RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"])
-    bare = run_apa(sim, ApaExperiment(build_model("uarm2"), gains, robust),
+    bare = run_apa(sim, ApaExperiment(build_model("uarm2"), law.gains, law.robust),
                    lambda t: np.array([tau_d1(t) if t < 2.0 else 0.0, 0.0, 0.0]))
     stamps, q = c.series()
     assert len(stamps) == len(bare.time)

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from reference_dynamics import uarm2_reference
-from uarm_control.laws import (ApaExperiment, ApaSchedule, PdGains, Phase, QuinticSegment, computed_torque,
+from uarm_control.contract import Phase
+from uarm_control.experiment import run_apa
+from uarm_control.laws import (ApaExperiment, ApaSchedule, PdGains, QuinticSegment, computed_torque,
                                disturbance_profile, tau_d1, tau_d2)
 from uarm_control.models import build_model, partition_terms
-from uarm_control.runs.bare import run_apa
 from uarm_control.sim.rig import RigConfig, RigSimulator
 
 GAINS = {1: PdGains.of([20.0], [20.0]), 2: PdGains.of([10.0, 20.0], [5.0, 20.0])}

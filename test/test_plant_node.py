@@ -15,11 +15,11 @@ from std_srvs.srv import SetBool, Trigger
 
 from reference_dynamics import uarm2_reference
 from ros_helpers import Harness, LockstepProbe, RosoutWatcher, stamp_seconds
-from uarm_control.nodes.common import (CLOCK, COMMANDS, DISTURBANCE, JOINT_STATES, RELIABLE_QOS,
-                                       RESET_SERVICE, brake_service, disturbance_message, motor_service,
-                                       ns_from_stamp)
-from uarm_control.nodes.lockstep import StampGate
+from uarm_control.contract import (CLOCK, COMMANDS, DISTURBANCE, JOINT_STATES, RESET_SERVICE, brake_service,
+                                   motor_service)
+from uarm_control.nodes.common import RELIABLE_QOS, disturbance_message, ns_from_stamp
 from uarm_control.nodes.plant import PlantNode
+from uarm_control.sim.lockstep import StampGate
 from uarm_control.sim.rig import RigConfig, RigSimulator
 
 RNG = np.random.default_rng(3)
@@ -212,8 +212,8 @@ class LateDisturbance(Node):
         self.create_timer(0.001, self._flush)
 
     def _on_state(self, msg):
-        if self.gate.first_time(msg.header.stamp):
-            stamp = ns_from_stamp(msg.header.stamp)
+        stamp = ns_from_stamp(msg.header.stamp)
+        if self.gate.first_time(stamp):
             value = self.formula(stamp * 1e-9)
             self.sent[stamp] = value
             self.pending.append((time.monotonic() + 0.005, disturbance_message(value, stamp)))
@@ -236,7 +236,7 @@ def test_lockstep_applies_each_steps_disturbance_exactly(harness):
         return commands[ns_from_stamp(state.header.stamp)]
 
     disturbance = harness.add(LateDisturbance(harness.context, lambda t: [0.4 * math.cos(20 * t), 0.0, 0.0]))
-    assert harness.spin_until(lambda: plant._lockstep_disturbance_client, 10)  # it answered state 0
+    assert harness.spin_until(lambda: plant.rules.stamped_disturbance_seen, 10)  # it answered state 0
     probe = harness.add(LockstepProbe(harness.context, command))
     assert harness.spin_until(lambda: len(probe.states) > 200, 60)
     # Replay the same inputs on a bare simulator: identical states only if step k used disturbance k.

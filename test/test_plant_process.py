@@ -14,10 +14,10 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from ros_helpers import Harness, LockstepProbe
-from uarm_control.nodes.common import (CLOCK, DISTURBANCE, RELIABLE_QOS, RESET_SERVICE,
-                                       brake_service, disturbance_message, motor_service, ns_from_stamp)
-from uarm_control.nodes.plant import plant_parameter_specs
-from uarm_control.runs.processes import stop_process
+from uarm_control.contract import CLOCK, DISTURBANCE, RESET_SERVICE, brake_service, motor_service
+from uarm_control.harness.processes import stop_process
+from uarm_control.nodes.common import RELIABLE_QOS, disturbance_message, ns_from_stamp
+from uarm_control.sim.parameters import plant_parameter_specs
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"

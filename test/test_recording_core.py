@@ -15,19 +15,22 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 
 from bag_factory import FakeClock, clock, float_array, joint_state, phase
-from uarm_control.nodes import common
+from uarm_control import contract
 from uarm_control.recording import (CONTRACT_TOPICS, STATE_KEY, WORK_DIR, BagRecorder, MalformedMessage,
                                     RecordingError, SplitBagWriter, TopicSpec, parse_topics)
-from uarm_control.recording import topics as recording_topics
 from uarm_control.recording.cdr import label_stamp_ns, leading_time_ns, multiarray_first_label
 
 NAMES = ["joint1", "joint2", "joint3"]
 
 
-def test_contract_names_agree_with_the_node_helpers():
-    assert [s.name for s in CONTRACT_TOPICS] == [common.JOINT_STATES, common.COMMANDS, common.DISTURBANCE,
-                                                 common.REFERENCE, common.PHASE, common.CLOCK]
-    assert recording_topics.DISTURBANCE_STAMP_PREFIX == common.DISTURBANCE_STAMP_PREFIX
+def test_recorded_topics_are_the_contract_topics_with_their_types():
+    assert [s.name for s in CONTRACT_TOPICS] == [contract.JOINT_STATES, contract.COMMANDS, contract.DISTURBANCE,
+                                                 contract.REFERENCE, contract.PHASE, contract.CLOCK]
+    assert all(s.msgtype == contract.TOPIC_TYPES[s.name] for s in CONTRACT_TOPICS)
+    # the types are ROS's own: each imports as an rclpy message class of that name
+    for spec in CONTRACT_TOPICS:
+        package, _, name = spec.msgtype.split("/")
+        assert getattr(__import__(f"{package}.msg", fromlist=[name]), name).__name__ == name
 
 
 def test_topic_entries():
@@ -46,6 +49,8 @@ def test_stamps_read_from_cdr_bytes_of_rclpy_messages():
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
+    from uarm_control.nodes.common import disturbance_message
+
     state = JointState()
     state.header.stamp.sec, state.header.stamp.nanosec = 12, 345_678_901
     state.name = NAMES
@@ -53,9 +58,9 @@ def test_stamps_read_from_cdr_bytes_of_rclpy_messages():
     tick = Clock()
     tick.clock.sec, tick.clock.nanosec = 3, 7
     assert leading_time_ns(serialize_message(tick)) == 3_000_000_007
-    message = common.disturbance_message([0.5, 0.0, 0.0], 1_234_000_000)
-    assert label_stamp_ns(serialize_message(message), "stamp_ns=") == 1_234_000_000
-    assert multiarray_first_label(serialize_message(common.disturbance_message([0.0]))) is None
+    message = disturbance_message([0.5, 0.0, 0.0], 1_234_000_000)
+    assert label_stamp_ns(serialize_message(message), contract.DISTURBANCE_STAMP_PREFIX) == 1_234_000_000
+    assert multiarray_first_label(serialize_message(disturbance_message([0.0]))) is None
 
 
 def test_big_endian_cdr_is_read_too():
@@ -73,13 +78,13 @@ def test_malformed_stamps_raise(data):
 
 
 @pytest.mark.parametrize("data", [
-    float_array([1.0], "stamp_ns=12x"), float_array([1.0], "stamp_ns=-5"),
+    float_array([1.0], contract.DISTURBANCE_STAMP_PREFIX + "12x"), float_array([1.0], contract.DISTURBANCE_STAMP_PREFIX + "-5"),
     b"\x00\x01\x00\x00" + struct.pack("<II", 1, 500) + b"abc",  # label longer than the message
     b"\x00\x01\x00\x00" + struct.pack("<II", 1, 3) + b"abc",  # no NUL terminator
 ])
 def test_malformed_labels_raise(data):
     with pytest.raises(MalformedMessage):
-        label_stamp_ns(data, "stamp_ns=")
+        label_stamp_ns(data, contract.DISTURBANCE_STAMP_PREFIX)
 
 
 # -- independent readers -----------------------------------------------------------------------------
@@ -244,12 +249,12 @@ def test_plant_time_base(tmp_path):
     assert recorder.record("/uarm/controller/phase", latched) is None  # no plant time yet: held
     assert recorder.record("/joint_states", joint_state(5_000_000, NAMES, [0.0] * 3, None, [0.0] * 3)) == 5_000_000
     assert recorder.record("/effort_controller/commands", float_array([0.1, 0, 0])) == 5_000_000
-    assert recorder.record("/uarm/disturbance", float_array([0.5, 0, 0], "stamp_ns=5000000")) == 5_000_000
-    assert recorder.record("/uarm/disturbance", float_array([0.5, 0, 0])) == 5_000_000  # unstamped: latest
+    assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0], contract.DISTURBANCE_STAMP_PREFIX + "5000000")) == 5_000_000
+    assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0])) == 5_000_000  # unstamped: latest
     assert recorder.record("/clock", clock(6_000_000)) == 6_000_000
     assert recorder.record("/uarm/controller/reference", joint_state(4_000_000, ["joint2"], [0.1])) == 4_000_000
     # malformed content never raises: the latest plant time, counted
-    assert recorder.record("/uarm/disturbance", float_array([0.5, 0, 0], "stamp_ns=later")) == 6_000_000
+    assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0], contract.DISTURBANCE_STAMP_PREFIX + "later")) == 6_000_000
     assert recorder.record("/joint_states", b"\x00\x01\x00\x00") == 6_000_000
     summary = recorder.close()
     assert summary.stamp_fallbacks == 2 and summary.message_count == 9

@@ -23,8 +23,9 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, UInt8
 from ros_helpers import Harness
 from test_plant_process import console_script, stop
 from test_recording_core import read_storage_file_plainly
-from uarm_control.nodes.common import (CLOCK, COMMANDS, DISTURBANCE, JOINT_STATES, LATCHED_QOS, PHASE, REFERENCE,
-                                       disturbance_message, stamp_from_ns)
+from uarm_control.contract import (CLOCK, COMMANDS, DISTURBANCE, DISTURBANCE_STAMP_PREFIX, JOINT_STATES, PHASE,
+                                   REFERENCE)
+from uarm_control.nodes.common import LATCHED_QOS, disturbance_message, stamp_from_ns
 from uarm_control.nodes.recorder import RecorderNode, drain
 from uarm_control.recording import STATE_KEY, WORK_DIR, RecordingError
 
@@ -117,7 +118,7 @@ def test_in_process_recorder_stamps_and_passes_bytes_through(harness, tmp_path):
             expected.append((topic, stamp, msg))
             assert harness.spin_until(lambda: recorder.received >= target, 10), f"{topic} #{k} not received"
     bad = Float64MultiArray(data=[0.3, 0.0, 0.0])
-    bad.layout.dim = [MultiArrayDimension(label="stamp_ns=soon", size=3, stride=3)]
+    bad.layout.dim = [MultiArrayDimension(label=DISTURBANCE_STAMP_PREFIX + "soon", size=3, stride=3)]
     target = recorder.received + 1
     pubs.disturbances.publish(bad)  # an unreadable stamp: recorded at the latest plant time, node lives
     assert harness.spin_until(lambda: recorder.received >= target, 10)

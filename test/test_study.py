@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 
 from uarm_control.cli.study import main as study
-from uarm_control.laws import ApaExperiment, tau_d1
+from uarm_control.experiment import run_apa
+from uarm_control.laws import ApaExperiment, load_law, tau_d1
 from uarm_control.models import build_model
-from uarm_control.nodes.controller import load_law
-from uarm_control.runs.bare import run_apa
 from uarm_control.scoring import load_run, score_run
 from uarm_control.sim.rig import RigConfig, RigSimulator
 
@@ -38,9 +37,9 @@ def test_reduced_study_records_scores_and_reports(tmp_path, design_file, capsys)
     assert (out / "figures" / "hinf_td1.png").stat().st_size > 10_000
     assert (out / "figures" / "comparison.png").exists() and (out / "report.md").exists()
     # the recorded, scored numbers equal E_tau and L2 computed independently from the ROS-free loop
-    gains, robust = load_law("hinf", str(design_file), 1e-3)
+    law = load_law("hinf", str(design_file), 1e-3)
     sim = RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"])
-    bare = run_apa(sim, ApaExperiment(build_model("uarm2"), gains, robust),
+    bare = run_apa(sim, ApaExperiment(build_model("uarm2"), law.gains, law.robust),
                    lambda t: np.array([tau_d1(t) if t < 2.0 else 0.0, 0.0, 0.0]))
     e_tau = float(np.abs(bare.effort[1:]).sum() * 1e-3)
     error = np.where(np.isnan(bare.reference), 0.0, bare.reference - bare.position)

@@ -62,8 +62,16 @@ EXECUTABLES: dict[str, str] = {PLANT_NODE: "plant_sim", CONTROLLER_NODE: "contro
                                DISTURBANCE_NODE: "disturbance", RECORDER_NODE: "recorder"}
 
 # -- values -----------------------------------------------------------------------------------------
-#: Joints of the UArm II, base to tip.
+#: The plant's ``model`` values: seed 000's arm, seed 001's two-link arm, seed 004's flexible joint.
+UARM2 = "uarm2"
+CHEN2LINK = "chen2link"
+FLEXIBLE_JOINT = "flexible_joint"
+MODELS: tuple[str, ...] = (UARM2, CHEN2LINK, FLEXIBLE_JOINT)
+
+#: Joints of the UArm II, base to tip; seed 001's arm and seed 004's joint (their config files list them).
 UARM_JOINTS: tuple[str, str, str] = ("joint1", "joint2", "joint3")
+CHEN2LINK_JOINTS: tuple[str, str] = UARM_JOINTS[:2]
+FLEXIBLE_JOINT_JOINTS: tuple[str, str] = ("arm", "motor")
 
 #: Plant modes.
 LOCKSTEP = "lockstep"
@@ -72,7 +80,8 @@ PLANT_MODES: tuple[str, ...] = (LOCKSTEP, REALTIME)
 
 #: The ``law`` values of the controller: computed torque alone, then the seed-000 robust laws.
 COMPUTED_TORQUE = "ct"
-ROBUST_LAWS: tuple[str, ...] = ("h2", "hinf", "h2hinf", "mu")
+H2, HINF, H2HINF, MU = "h2", "hinf", "h2hinf", "mu"
+ROBUST_LAWS: tuple[str, ...] = (H2, HINF, H2HINF, MU)
 LAWS: tuple[str, ...] = (COMPUTED_TORQUE, *ROBUST_LAWS)
 
 #: The ``profile`` values of the disturbance node (seed 000, eqs. 26–27).

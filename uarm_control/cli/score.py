@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..contract import JOINT_STATES
 from ..scoring import BagError, RunData, RunScore, format_tables, load_run, score_run, write_csv, write_json
 
 
@@ -59,7 +60,7 @@ def run_warnings(run: RunData, score: RunScore) -> list[str]:
     if not score.complete:
         warnings.append(f"{run.bag}: the recorder did not close this bag (killed?): its last split is missing")
     if score.missing_periods:
-        warnings.append(f"{run.bag}: {score.missing_periods} periods missing from /joint_states; "
+        warnings.append(f"{run.bag}: {score.missing_periods} periods missing from {JOINT_STATES}; "
                         f"each recorded torque is held over the gap before it")
     if run.unmatched_references:
         warnings.append(f"{run.bag}: {run.unmatched_references} references have no joint state of the same "

@@ -31,38 +31,54 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import IntEnum
+from enum import Enum
 from typing import Mapping
 
 from numpy.typing import ArrayLike
 
+from .. import seed000
+from ..contract import UARM_JOINTS, Phase
 from ..models import RobotModel
-from .computed_torque import PdGains, RobustController, computed_torque
+from .computed_torque import PdGains, computed_torque
+from .robust import RobustController, robust_correction
 from .trajectory import QuinticSegment
 
+#: The UArm II's joints, base to tip.
+J1, J2, J3 = UARM_JOINTS
 #: Comparison tolerance for plant times (s): stamps are whole nanoseconds.
 _EPS = 1e-9
 
 
-class Phase(IntEnum):
-    """Values of ``/uarm/controller/phase``."""
+class Stage(Enum):
+    """Where the experiment is; :attr:`phase` is what ``/uarm/controller/phase`` reports for it."""
 
-    IDLE = 0
-    PHASE1 = 1
-    PHASE2 = 2
-    DONE = 3
-    FAULT = 255
+    IDLE = "idle"
+    PHASE1 = "phase1"
+    BRAKE2 = "brake2"        # joint 2's brake requested, the phase-1 law still running
+    RELEASE3 = "release3"    # joint 2 braked, joint 1 driven alone, joint 3's release requested
+    PHASE2 = "phase2"
+    DONE = "done"
+    FAULT = "fault"
+
+    @property
+    def phase(self) -> Phase:
+        return _STAGE_PHASE[self]
+
+
+_STAGE_PHASE = {Stage.IDLE: Phase.IDLE, Stage.PHASE1: Phase.PHASE1, Stage.BRAKE2: Phase.PHASE1,
+                Stage.RELEASE3: Phase.PHASE2, Stage.PHASE2: Phase.PHASE2, Stage.DONE: Phase.DONE,
+                Stage.FAULT: Phase.FAULT}
 
 
 @dataclass(frozen=True)
 class ApaSchedule:
     """Targets and timing of the experiment (seconds from the start, radians)."""
 
-    targets: tuple[float, float, float] = (math.radians(30.0), math.radians(20.0), math.radians(10.0))
-    phase1_duration: float = 0.5
-    switch_time: float = 2.0
-    phase2_end: float = 4.0
-    final_time: float = 5.0
+    targets: tuple[float, float, float] = tuple(math.radians(x) for x in seed000.TARGETS_DEG)
+    phase1_duration: float = seed000.PHASE1_DURATION
+    switch_time: float = seed000.SWITCH_TIME
+    phase2_end: float = seed000.PHASE2_END
+    final_time: float = seed000.FINAL_TIME
     brake_settle_time: float = 0.025
 
     def __post_init__(self) -> None:
@@ -127,7 +143,7 @@ class ApaExperiment:
         (with ``q̈_d(t)`` itself the tracking error lags by about ``T/2`` of reference jerk).
     """
 
-    JOINTS = ("joint1", "joint2", "joint3")
+    JOINTS = UARM_JOINTS
 
     def __init__(self, model: RobotModel, gains: Mapping[int, PdGains],
                  robust: Mapping[int, RobustController | None] | None = None,
@@ -151,7 +167,7 @@ class ApaExperiment:
 
     def reset(self) -> None:
         """Back to idle (not started)."""
-        self.stage = "idle"
+        self.stage = Stage.IDLE
         self.t0: float | None = None
         self.fault_reason = ""
         self.guard_activations = 0
@@ -194,7 +210,7 @@ class ApaExperiment:
         return ready
 
     def _fault(self, reason: str) -> None:
-        self.stage = "fault"
+        self.stage = Stage.FAULT
         self.fault_reason = reason
 
     # -- the loop ----------------------------------------------------------------------------------
@@ -208,33 +224,33 @@ class ApaExperiment:
         q = [float(x) for x in q]
         qd = [float(x) for x in qd]
         requests: list[BrakeRequest] = []
-        if self.stage == "idle":
+        if self.stage == Stage.IDLE:
             self.t0 = t
             self._trajectory1 = QuinticSegment.between(t, t + self.schedule.phase1_duration,
                                                        q[1:2], self.targets[1:2], qd[1:2])
-            self._request("joint3", True, t, requests)   # phase 1 needs joint 3 locked ...
-            self._request("joint2", False, t, requests)  # ... and joint 2 free
-            self.stage = "phase1"
+            self._request(J3, True, t, requests)   # phase 1 needs joint 3 locked ...
+            self._request(J2, False, t, requests)  # ... and joint 2 free
+            self.stage = Stage.PHASE1
         elapsed = t - self.t0
-        if self.stage == "phase1":
-            settled = self._settled(("joint2", "joint3"), t)
+        if self.stage == Stage.PHASE1:
+            settled = self._settled((J2, J3), t)
             if settled is None:
                 return None
             if elapsed + _EPS >= self.schedule.switch_time and settled is not False:
-                self._request("joint2", True, t, requests)
-                self.stage = "brake2"
-        if self.stage == "brake2":
-            settled = self._settled(("joint2",), t)
+                self._request(J2, True, t, requests)
+                self.stage = Stage.BRAKE2
+        if self.stage == Stage.BRAKE2:
+            settled = self._settled((J2,), t)
             if settled is None:
                 return None
             if settled:
                 end = self.t0 + self.schedule.phase2_end
                 self._joint1_trajectory = QuinticSegment.between(t, end, q[0:1], self.targets[0:1], qd[0:1])
                 self._joint3_trajectory = QuinticSegment.between(t, end, q[2:3], q[2:3])  # held until released
-                self._request("joint3", False, t, requests)
-                self.stage = "release3"
-        if self.stage == "release3":
-            settled = self._settled(("joint3",), t)
+                self._request(J3, False, t, requests)
+                self.stage = Stage.RELEASE3
+        if self.stage == Stage.RELEASE3:
+            settled = self._settled((J3,), t)
             if settled is None:
                 return None
             if settled:
@@ -242,12 +258,12 @@ class ApaExperiment:
                 self._joint3_trajectory = QuinticSegment.between(t, end, q[2:3], self.targets[2:3], qd[2:3])
                 if self.robust[2] is not None:
                     self.robust[2].reset()
-                self.stage = "phase2"
-        if self.stage in ("phase2", "done") and elapsed + _EPS >= self.schedule.final_time:
-            self.stage = "done"
-        if self.stage == "fault":
+                self.stage = Stage.PHASE2
+        if self.stage in (Stage.PHASE2, Stage.DONE) and elapsed + _EPS >= self.schedule.final_time:
+            self.stage = Stage.DONE
+        if self.stage == Stage.FAULT:
             return ControlOutput([0.0, 0.0, 0.0], Phase.FAULT, (), [], [], requests)
-        output = self._phase1(q, qd, t) if self.stage in ("phase1", "brake2") else self._phase2(q, qd, t)
+        output = self._phase1(q, qd, t) if self.stage in (Stage.PHASE1, Stage.BRAKE2) else self._phase2(q, qd, t)
         output.brake_requests = requests
         return output
 
@@ -263,30 +279,27 @@ class ApaExperiment:
         law = computed_torque(self.model, q, qd, active=[0], passive=[1], q_ref=pos, qd_ref=vel,
                               qdd_ref=acc, gains=self.gains[1], v=v, coupling_floor=self.coupling_floor)
         self.guard_activations += law.guarded
-        return ControlOutput(law.torque, Phase.PHASE1, ("joint2",), pos, vel, guarded=law.guarded)
+        return ControlOutput(law.torque, Phase.PHASE1, (J2,), pos, vel, guarded=law.guarded)
 
     def _phase2(self, q: list[float], qd: list[float], t: float) -> ControlOutput:
         p1, v1, a1 = self._reference(self._joint1_trajectory, t)
         p3, v3, a3 = self._reference(self._joint3_trajectory, t)
         pos, vel = p1 + p3, v1 + v3
-        phase = Phase.DONE if self.stage == "done" else Phase.PHASE2
-        if self.stage == "release3":  # joint 3 still braked: drive joint 1 alone, no robust term yet
+        phase = Phase.DONE if self.stage == Stage.DONE else Phase.PHASE2
+        if self.stage == Stage.RELEASE3:  # joint 3 still braked: drive joint 1 alone, no robust term yet
             law = computed_torque(self.model, q, qd, active=[0], passive=[], q_ref=p1, qd_ref=v1,
                                   qdd_ref=a1, gains=self._joint1_gains)
         else:
             v = self._robust_term(2, [pos[0] - q[0], pos[1] - q[2]])
             law = computed_torque(self.model, q, qd, active=[0, 2], passive=[], q_ref=pos, qd_ref=vel,
                                   qdd_ref=a1 + a3, gains=self.gains[2], v=v)
-        return ControlOutput(law.torque, phase, ("joint1", "joint3"), pos, vel)
+        return ControlOutput(law.torque, phase, (J1, J3), pos, vel)
 
     def _robust_term(self, phase: int, error: list[float]) -> list[float] | None:
         controller = self.robust[phase]
-        if controller is None:
-            return None
-        return [-float(u) for u in controller.update(error)]  # v = -u: u enters the design plant as e'' = ... + u
+        return None if controller is None else robust_correction(controller, error)
 
     @property
     def phase(self) -> Phase:
-        return {"idle": Phase.IDLE, "phase1": Phase.PHASE1, "brake2": Phase.PHASE1,
-                "release3": Phase.PHASE2, "phase2": Phase.PHASE2, "done": Phase.DONE,
-                "fault": Phase.FAULT}[self.stage]
+        """What ``/uarm/controller/phase`` reports now."""
+        return self.stage.phase

@@ -13,23 +13,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..models import RobotModel, partition_terms
-from ..models.base import FloatArray
-
-
-class RobustController(Protocol):
-    """A discrete linear controller ``u_k = K(y_k)`` run once per control period."""
-
-    def reset(self) -> None:
-        """Zero the controller state."""
-
-    def update(self, y: FloatArray) -> FloatArray:
-        """Output ``u_k`` for measurement ``y_k`` and advance the state one period."""
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""External torque disturbances of seed 000, eqs. 26–27.
+"""External torque disturbances of seed 000, eqs. 26–27, and the experiment's gated profile.
 
 .. math::  \\tau_{d1}(t) = 0.5\\, e^{-3(t - t_{d1})} \\sin(4\\pi(t - t_{d1})),\\ t \\ge t_{d1} = 0.25\\,s
            \\ (0 \\text{ before})
@@ -7,16 +7,23 @@
            \\ \\mu = 0.3,\\ t_{d2} = 1.0\\,s
 
 The printed eq. 26 reads ``e^{-3(t-d_1)}`` and eq. 27 ``e^{-(t-d_2)^2/2μ^2}``: ``d_1, d_2`` are
-the onset times ``t_{d1}, t_{d2}`` (docs/assumptions.md).
+the onset times ``t_{d1}, t_{d2}`` (docs/assumptions.md, C9). The constants are in
+:mod:`uarm_control.seed000`. The experiment applies a profile to one joint during phase 1 only:
+:class:`GatedDisturbance`, the one implementation of that gate (node, ROS-free experiment,
+benchmarks and tests).
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Callable
 
-T_D1 = 0.25
-T_D2 = 1.0
-MU = 0.3
+from .. import seed000
+from ..contract import DISTURBANCE_PROFILES
+
+T_D1 = seed000.T_D1
+T_D2 = seed000.T_D2
+MU = seed000.TAU_D2_MU
 
 
 def tau_d1(t: float, t_d1: float = T_D1) -> float:
@@ -24,20 +31,21 @@ def tau_d1(t: float, t_d1: float = T_D1) -> float:
     if t < t_d1:
         return 0.0
     x = t - t_d1
-    return 0.5 * math.exp(-3.0 * x) * math.sin(4.0 * math.pi * x)
+    return seed000.TAU_D1_AMPLITUDE * math.exp(-seed000.TAU_D1_DECAY * x) * math.sin(seed000.TAU_D1_FREQUENCY * x)
 
 
 def tau_d2(t: float, t_d2: float = T_D2, mu: float = MU) -> float:
     """Eq. 27 (N·m): a Gaussian-windowed 0.4 Hz sine centred on ``t_d2``."""
     x = t - t_d2
-    return 0.3 * math.exp(-x * x / (2.0 * mu * mu)) * math.sin(0.8 * math.pi * x)
+    return seed000.TAU_D2_AMPLITUDE * math.exp(-x * x / (2.0 * mu * mu)) * math.sin(seed000.TAU_D2_FREQUENCY * x)
 
 
 def no_disturbance(t: float) -> float:
+    """The ``none`` profile: zero torque."""
     return 0.0
 
 
-PROFILES: dict[str, Callable[[float], float]] = {"none": no_disturbance, "td1": tau_d1, "td2": tau_d2}
+PROFILES: dict[str, Callable[[float], float]] = dict(zip(DISTURBANCE_PROFILES, (no_disturbance, tau_d1, tau_d2)))
 
 
 def disturbance_profile(name: str) -> Callable[[float], float]:
@@ -46,3 +54,41 @@ def disturbance_profile(name: str) -> Callable[[float], float]:
         return PROFILES[name]
     except KeyError:
         raise ValueError(f"unknown disturbance profile {name!r}; known: {', '.join(PROFILES)}") from None
+
+
+@dataclass(frozen=True)
+class GatedDisturbance:
+    """Profile ``profile`` on joint ``joint`` of ``joint_names`` while ``t − time_offset < active_until``.
+
+    The gate is plant time (the seed's "during the first control phase", 2.0 s), not the
+    controller's phase topic, whose arrival order relative to the states is not deterministic.
+    """
+
+    profile: str
+    joint: str
+    joint_names: tuple[str, ...]
+    active_until: float = seed000.DISTURBANCE_ACTIVE_UNTIL
+    time_offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        disturbance_profile(self.profile)  # raises on an unknown name
+        if self.joint not in self.joint_names:
+            raise ValueError(f"disturbance joint {self.joint!r} is not a joint of the model {list(self.joint_names)}")
+        if not math.isfinite(self.active_until) or not math.isfinite(self.time_offset):
+            raise ValueError("active_until and time_offset must be finite")
+
+    @property
+    def joint_index(self) -> int:
+        return self.joint_names.index(self.joint)
+
+    def torque(self, local_time: float) -> float:
+        """The scalar torque (N·m) at experiment time ``local_time`` (s) (0 once the gate closed)."""
+        return disturbance_profile(self.profile)(local_time) if local_time < self.active_until else 0.0
+
+    def at(self, t: float) -> list[float]:
+        """Torque per joint (N·m) at plant time ``t`` (s): the profile on :attr:`joint`, zeros elsewhere."""
+        values = [0.0] * len(self.joint_names)
+        values[self.joint_index] = self.torque(t - self.time_offset)
+        return values
+
+    __call__ = at

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Callable
 
+from ..contract import CHEN2LINK, FLEXIBLE_JOINT, UARM2
 from . import chen2link, flexible_joint, uarm2
 from .base import FloatArray, RobotModel
 from .partition import PartitionedDynamics, partition_terms, partitioned_dynamics
@@ -18,8 +19,7 @@ __all__ = [
     "MODEL_NAMES", "build_model", "default_payload",
 ]
 
-_PAYLOAD_DEFAULTS = {"uarm2": uarm2.DEFAULT_PAYLOAD, "chen2link": chen2link.DEFAULT_PAYLOAD,
-                     "flexible_joint": 0.0}
+_PAYLOAD_DEFAULTS = {UARM2: uarm2.DEFAULT_PAYLOAD, CHEN2LINK: chen2link.DEFAULT_PAYLOAD, FLEXIBLE_JOINT: 0.0}
 MODEL_NAMES = tuple(_PAYLOAD_DEFAULTS)
 
 
@@ -50,11 +50,10 @@ def build_model(name: str, *, payload_mass: float = 0.0, gravity: float | None =
     """
     _check_name(name)
     builders: dict[str, Callable[[], RobotModel]] = {
-        "uarm2": lambda: uarm2.uarm2_model(payload_mass=payload_mass,
-                                           gravity=0.0 if gravity is None else gravity),
-        "chen2link": lambda: chen2link.chen2link_model(
+        UARM2: lambda: uarm2.uarm2_model(payload_mass=payload_mass, gravity=0.0 if gravity is None else gravity),
+        CHEN2LINK: lambda: chen2link.chen2link_model(
             payload_mass=payload_mass, gravity=chen2link.GRAVITY if gravity is None else gravity),
-        "flexible_joint": lambda: _flexible(payload_mass, gravity),
+        FLEXIBLE_JOINT: lambda: _flexible(payload_mass, gravity),
     }
     return builders[name]()
 

@@ -15,13 +15,14 @@ from __future__ import annotations
 
 import math
 
+from ..contract import CHEN2LINK_JOINTS
 from .planar_chain import LinkParameters, PlanarChain, with_tip_payload
 
 NOMINAL_LINKS = (
     LinkParameters(mass=1.0, inertia=0.0, length=1.0, com=1.0),
     LinkParameters(mass=10.0, inertia=0.0, length=1.0, com=1.0),
 )
-JOINT_NAMES = ("joint1", "joint2")
+JOINT_NAMES = CHEN2LINK_JOINTS
 GRAVITY = 9.8
 #: The seed's load change from 10 kg to 5 kg, as a tip payload of the true plant.
 DEFAULT_PAYLOAD = -5.0

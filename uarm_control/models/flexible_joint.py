@@ -19,9 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..contract import FLEXIBLE_JOINT_JOINTS
 from .base import FloatArray, RobotModel
 
-JOINT_NAMES = ("arm", "motor")
+JOINT_NAMES = FLEXIBLE_JOINT_JOINTS
 
 
 @dataclass(frozen=True)

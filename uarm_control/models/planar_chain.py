@@ -269,11 +269,3 @@ class PlanarChain(RobotModel):
         b3 = g3
         b2 = g2 + g3
         return [[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]], [g1 + b2, b2, b3]
-
-    # -- geometry (used by tests and plots) --------------------------------------------------
-    def joint_positions(self, q: ArrayLike) -> FloatArray:
-        """Cartesian positions (n+1, 2) of the base, every joint and the tip (m)."""
-        theta = self._angles(q) + self.zero_angle
-        steps = np.array([[link.length * math.cos(t), link.length * math.sin(t)]
-                          for link, t in zip(self.links, theta)])
-        return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])

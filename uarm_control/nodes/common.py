@@ -1,13 +1,12 @@
-"""Small helpers shared by the rclpy node shells: parameters, executors, QoS, messages.
+"""Small helpers shared by the rclpy node shells: QoS, executors, parameter declaration, messages.
 
-Topic and service names of the external contract (``shared/INTERFACES.md``) live here, in one place.
+The contract's names (topics, services, phases, …) are in :mod:`uarm_control.contract`.
 """
 from __future__ import annotations
 
 import math
 import sys
 import time
-from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
 import rclpy
@@ -20,27 +19,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-# -- contract names ------------------------------------------------------------------------------
-JOINT_STATES = "/joint_states"
-COMMANDS = "/effort_controller/commands"
-DISTURBANCE = "/uarm/disturbance"
-REFERENCE = "/uarm/controller/reference"
-PHASE = "/uarm/controller/phase"
-CLOCK = "/clock"
-RESET_SERVICE = "/uarm/reset"
-#: Not in the contract (ours): actuator status of the plant, see ``nodes/plant.py``.
-ACTUATORS = "/uarm/actuators"
-
-
-def brake_service(joint: str) -> str:
-    """``/uarm/<joint>/brake`` (std_srvs/SetBool)."""
-    return f"/uarm/{joint}/brake"
-
-
-def motor_service(joint: str) -> str:
-    """``/uarm/<joint>/motor`` (std_srvs/SetBool)."""
-    return f"/uarm/{joint}/motor"
-
+from ..contract import ParameterSpec, disturbance_stamp_label, parse_disturbance_stamp_label
 
 #: Reliable, keep-last: every lockstep message must arrive.
 RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -72,15 +51,6 @@ class ContractNode(Node):
 
 
 # -- parameters ----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One ROS parameter: name, default (its type fixes the parameter type) and description."""
-
-    name: str
-    default: Any
-    description: str
-
-
 def declare_parameters(node: Node, specs: Iterable[ParameterSpec]) -> dict[str, Any]:
     """Declare ``specs`` on ``node`` and return their current values by name."""
     values: dict[str, Any] = {}
@@ -91,11 +61,6 @@ def declare_parameters(node: Node, specs: Iterable[ParameterSpec]) -> dict[str, 
             value = list(value) if value is not None else []
         values[spec.name] = value
     return values
-
-
-def split_names(text: str) -> list[str]:
-    """``"joint1, joint3"`` → ``["joint1", "joint3"]`` (empty entries dropped)."""
-    return [part.strip() for part in text.split(",") if part.strip()]
 
 
 # -- executors -----------------------------------------------------------------------------------
@@ -187,10 +152,6 @@ def checked_vector(data: Sequence[float], n: int, what: str) -> list[float]:
     return [float(v) for v in values]
 
 
-#: Label prefix of a stamped disturbance: ``layout.dim[0].label = "stamp_ns=<plant stamp in ns>"``.
-DISTURBANCE_STAMP_PREFIX = "stamp_ns="
-
-
 def disturbance_message(values: Sequence[float], stamp_ns: int | None = None,
                         reuse: Float64MultiArray | None = None) -> Float64MultiArray:
     """A ``/uarm/disturbance`` message; with ``stamp_ns`` it says which plant state it answers.
@@ -207,18 +168,12 @@ def disturbance_message(values: Sequence[float], stamp_ns: int | None = None,
         n = len(values)
         if len(msg.layout.dim) == 1:
             dim = msg.layout.dim[0]
-            dim.label, dim.size, dim.stride = f"{DISTURBANCE_STAMP_PREFIX}{int(stamp_ns)}", n, n
+            dim.label, dim.size, dim.stride = disturbance_stamp_label(stamp_ns), n, n
         else:
-            msg.layout.dim = [MultiArrayDimension(label=f"{DISTURBANCE_STAMP_PREFIX}{int(stamp_ns)}",
-                                                  size=n, stride=n)]
+            msg.layout.dim = [MultiArrayDimension(label=disturbance_stamp_label(stamp_ns), size=n, stride=n)]
     return msg
 
 
 def disturbance_stamp(msg: Float64MultiArray) -> int | None:
     """The plant stamp (ns) a disturbance message answers, or ``None`` if it is unstamped."""
-    if msg.layout.dim and msg.layout.dim[0].label.startswith(DISTURBANCE_STAMP_PREFIX):
-        try:
-            return int(msg.layout.dim[0].label[len(DISTURBANCE_STAMP_PREFIX):])
-        except ValueError:
-            return None
-    return None
+    return parse_disturbance_stamp_label(msg.layout.dim[0].label) if msg.layout.dim else None

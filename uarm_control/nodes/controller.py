@@ -15,7 +15,9 @@ brake request is made is held until the plant acknowledges the request on ``/uar
 fixed plant-time deadlines (``brake_settle_time`` after the request) — if one is late the node
 holds its answer to that state until it arrives (in lockstep the plant waits). ``law:=ct`` is
 computed torque with PD only; ``h2``, ``hinf``, ``h2hinf``, ``mu``
-add the discrete controller of that method from ``design_file``. Without ``autostart`` the
+add the discrete controller of that method from ``design_file``. The node's parameters and the
+experiment they build are in :mod:`uarm_control.laws.parameters`; the brake-acknowledgement rule
+in :func:`uarm_control.sim.lockstep.requests_registered`. Without ``autostart`` the
 experiment starts at the first state after a call of ``/uarm/controller/start``. If the plant's
 stamps go backwards (``/uarm/reset``) the experiment is reset too.
 """
@@ -30,90 +32,31 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt8
 from std_srvs.srv import SetBool, Trigger
 
-from ..laws.apa import ApaExperiment, ApaSchedule, ControlOutput, Phase
-from ..laws.computed_torque import PdGains
-from ..models import build_model
-from .common import (
+from ..contract import (
     ACTUATORS,
     COMMANDS,
+    CONTROLLER_NODE,
     JOINT_STATES,
-    LATCHED_QOS,
-    LATEST_QOS,
     PHASE,
     REFERENCE,
+    START_SERVICE,
+    UARM_JOINTS,
+    Phase,
+    brake_service,
+)
+from ..laws.apa import ApaExperiment, ControlOutput, Stage
+from ..laws.parameters import CONTROLLER_PARAMETERS, apa_experiment_from
+from ..sim.lockstep import ActuatorStatus, StampGate, requests_registered
+from .common import (
+    LATCHED_QOS,
+    LATEST_QOS,
     RELIABLE_QOS,
     ContractNode,
-    ParameterSpec,
-    brake_service,
     declare_parameters,
     ns_from_stamp,
     run_node,
 )
-from .lockstep import StampGate
-
-NODE_NAME = "uarm_controller"
-START_SERVICE = "/uarm/controller/start"
-LAWS = ("ct", "h2", "hinf", "h2hinf", "mu")
-
-PARAMETERS = [
-    ParameterSpec("law", "ct", "ct (computed torque + PD), h2, hinf, h2hinf or mu"),
-    ParameterSpec("design_file", "", "design file (design --json); required for the robust laws"),
-    ParameterSpec("targets_deg", [30.0, 20.0, 10.0], "final joint positions (deg)"),
-    ParameterSpec("autostart", True, "start at the first plant state (else on /uarm/controller/start)"),
-    ParameterSpec("rate_hz", 1000.0, "control rate; must match the plant's state rate and the design's dt"),
-    ParameterSpec("phase1_duration", 0.5, "T1: duration of joint 2's trajectory (s)"),
-    ParameterSpec("switch_time", 2.0, "start of the switch to phase 2 (s)"),
-    ParameterSpec("phase2_end", 4.0, "end of the phase-2 trajectories (s)"),
-    ParameterSpec("final_time", 5.0, "T_f: end of the experiment, phase 3 (done) after it (s)"),
-    ParameterSpec("brake_settle_time", 0.025, "plant time allowed for a brake to act (s)"),
-    ParameterSpec("coupling_floor", 0.02, "guard on the phase-1 inertial coupling |M_21| (kg m^2)"),
-    ParameterSpec("kv_phase1", float("nan"), "phase-1 Kv when no design file gives it (NaN: the project default)"),
-    ParameterSpec("start_after_subscribers", 0,
-                  "start only once /uarm/controller/reference has this many subscribers (e.g. a recorder)"),
-    ParameterSpec("hold_after_done", True,
-                  "after final_time keep holding the targets; false: stop answering (a lockstep run ends at T_f)"),
-]
-
-
-def default_gains(kv_phase1: float | None = None) -> dict[int, PdGains]:
-    """Table 2 of seed 000 with the repaired phase-1 Kv (the synthesis module's choice)."""
-    from ..synthesis.weights import PHASE1_KV_DEFAULT, seed_phase_parameters
-
-    kv = PHASE1_KV_DEFAULT if kv_phase1 is None or math.isnan(kv_phase1) else kv_phase1
-    out = {}
-    for phase in (1, 2):
-        params = seed_phase_parameters(phase, kv_phase1=kv)
-        out[phase] = PdGains.of(params.Kp, params.Kv)
-    return out
-
-
-def load_law(law: str, design_file: str, period: float, kv_phase1: float | None = None):
-    """Gains and robust controllers of ``law``: ``({1: PdGains, 2: PdGains}, {1: K1, 2: K2})``.
-
-    The robust laws take the discrete controllers and the Kp, Kv they were designed for from
-    the design file, which must have been discretized at the control period. ``ct`` takes its
-    Kp, Kv from the design file too when one is given (the same gains as the robust laws),
-    else Table 2's defaults.
-    """
-    if law not in LAWS:
-        raise ValueError(f"unknown law {law!r}; known laws: {', '.join(LAWS)}")
-    if not design_file:
-        if law != "ct":
-            raise ValueError(f"law {law!r} needs design_file (write one with 'design --json PATH')")
-        return default_gains(kv_phase1), {1: None, 2: None}
-    from ..synthesis.design_file import DiscreteControllerRunner, load_discrete_controller, read_design_file
-
-    if law == "ct":
-        phases = read_design_file(design_file)["phases"]
-        gains = {ph: PdGains.of(phases[str(ph)]["parameters"]["Kp"], phases[str(ph)]["parameters"]["Kv"])
-                 for ph in (1, 2)}
-        return gains, {1: None, 2: None}
-    gains, robust = {}, {}
-    for phase in (1, 2):
-        controller = load_discrete_controller(design_file, phase, law, dt=period)
-        gains[phase] = PdGains.of(controller.Kp, controller.Kv)
-        robust[phase] = DiscreteControllerRunner(controller)
-    return gains, robust
+NODE_NAME = CONTROLLER_NODE
 
 
 class ControllerNode(ContractNode):
@@ -122,19 +65,9 @@ class ControllerNode(ContractNode):
     def __init__(self, **node_options: Any) -> None:
         """``node_options``: ``context``, ``parameter_overrides``, ``cli_args`` (:class:`ContractNode`)."""
         super().__init__(NODE_NAME, **node_options)
-        p = declare_parameters(self, PARAMETERS)
+        p = declare_parameters(self, CONTROLLER_PARAMETERS)
         self.law: str = p["law"]
-        targets = [math.radians(x) for x in p["targets_deg"]]
-        if len(targets) != 3:
-            raise ValueError(f"targets_deg needs three angles (joint1..3), got {p['targets_deg']}")
-        self.period_ns = round(1e9 / float(p["rate_hz"]))
-        period = self.period_ns * 1e-9
-        schedule = ApaSchedule(targets=tuple(targets), phase1_duration=p["phase1_duration"],
-                               switch_time=p["switch_time"], phase2_end=p["phase2_end"],
-                               final_time=p["final_time"], brake_settle_time=p["brake_settle_time"])
-        gains, robust = load_law(self.law, p["design_file"], period, p["kv_phase1"])
-        self.experiment = ApaExperiment(build_model("uarm2"), gains, robust, schedule,
-                                        coupling_floor=p["coupling_floor"], period=period)
+        self.experiment = apa_experiment_from(p)
         self.autostart = bool(p["autostart"])
         self.hold_after_done = bool(p["hold_after_done"])
         self.start_after_subscribers = int(p["start_after_subscribers"])
@@ -147,7 +80,7 @@ class ControllerNode(ContractNode):
         self._requests: dict[str, tuple[bool, object]] = {}  # joint -> (engage, future or None)
         self._names: list[str] | None = None
         self._index: list[int] = []
-        self._actuators: JointState | None = None
+        self._actuators: ActuatorStatus | None = None
         self._held_command: tuple[int, dict[str, bool], list[float]] | None = None  # stamp, requests, torque
 
         self._command_pub = self.create_publisher(Float64MultiArray, COMMANDS, RELIABLE_QOS)
@@ -155,7 +88,7 @@ class ControllerNode(ContractNode):
         self._phase_pub = self.create_publisher(UInt8, PHASE, LATCHED_QOS)
         self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS)
         self.create_subscription(JointState, ACTUATORS, self._on_actuators, LATCHED_QOS)
-        self._brake_clients = {j: self.create_client(SetBool, brake_service(j)) for j in ("joint2", "joint3")}
+        self._brake_clients = {j: self.create_client(SetBool, brake_service(j)) for j in UARM_JOINTS[1:]}
         self.create_service(Trigger, START_SERVICE, self._on_start)
         self.create_timer(0.01, self._poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._command = Float64MultiArray()
@@ -168,7 +101,7 @@ class ControllerNode(ContractNode):
 
     # -- inputs -----------------------------------------------------------------------------------
     def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        if self.experiment.stage != "idle":
+        if self.experiment.stage is not Stage.IDLE:
             response.success, response.message = False, f"already running (phase {int(self.experiment.phase)})"
         else:
             self._start_requested = True
@@ -176,9 +109,9 @@ class ControllerNode(ContractNode):
         return response
 
     def _on_state(self, msg: JointState) -> None:
-        if not self.gate.first_time(msg.header.stamp):
-            return
         stamp = ns_from_stamp(msg.header.stamp)
+        if not self.gate.first_time(stamp):
+            return
         if self._last_stamp_ns is not None and stamp < self._last_stamp_ns:
             self.get_logger().info("plant time went backwards (reset): experiment reset")
             self.experiment.reset()
@@ -189,7 +122,7 @@ class ControllerNode(ContractNode):
         self._last_stamp_ns = stamp
         if not self._start_requested:
             return  # idle: no answer, a lockstep plant waits
-        if self.experiment.stage == "idle" and not self._ready_to_start():
+        if self.experiment.stage is Stage.IDLE and not self._ready_to_start():
             self.gate.forget()  # answer this stamp when it comes again (lockstep re-publishes it)
             return
         self._waiting = msg
@@ -204,7 +137,8 @@ class ControllerNode(ContractNode):
         return self._reference_pub.get_subscription_count() >= self.start_after_subscribers
 
     def _on_actuators(self, msg: JointState) -> None:
-        self._actuators = msg
+        self._actuators = ActuatorStatus(ns_from_stamp(msg.header.stamp), tuple(msg.name), tuple(msg.position),
+                                         tuple(msg.velocity), tuple(msg.effort))
         self._release_held_command()
 
     def _poll(self) -> None:
@@ -219,14 +153,8 @@ class ControllerNode(ContractNode):
         if self._held_command is None or self._actuators is None:
             return
         stamp, requests, torque = self._held_command
-        status = self._actuators
-        if ns_from_stamp(status.header.stamp) < stamp:
+        if not requests_registered(self._actuators, stamp, requests):
             return
-        names = list(status.name)
-        for joint, engage in requests.items():
-            i = names.index(joint)
-            if not (status.velocity[i] == 1.0 or (status.position[i] == 1.0) == engage):
-                return
         self._held_command = None
         self._publish_command(torque)
 
@@ -264,7 +192,7 @@ class ControllerNode(ContractNode):
             try:
                 self._index = [self._names.index(j) for j in ApaExperiment.JOINTS]
             except ValueError:
-                self.get_logger().error(f"/joint_states names {self._names} lack the UArm II joints",
+                self.get_logger().error(f"{JOINT_STATES} names {self._names} lack the UArm II joints",
                                         throttle_duration_sec=5.0)
                 self._waiting = None
                 return

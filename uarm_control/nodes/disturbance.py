@@ -4,9 +4,7 @@ Answers every new plant state (each stamp once) with the disturbance at that sta
 on ``/uarm/disturbance``, stamped with the state it answers
 (:func:`~uarm_control.nodes.common.disturbance_message`), so in lockstep the value applied at
 step k is exactly ``τd(t_k)``. The disturbance acts on one joint (``joint1`` by default) during
-phase 1 of the experiment: it is gated by plant time, ``t < active_until`` (2.0 s, the seed's
-switch to phase 2), not by the controller's phase topic, whose arrival order relative to the
-states is not deterministic.
+phase 1 of the experiment, gated by plant time (:class:`~uarm_control.laws.disturbances.GatedDisturbance`).
 """
 from __future__ import annotations
 
@@ -15,90 +13,75 @@ from typing import Any
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..laws.disturbances import disturbance_profile
+from ..contract import DISTURBANCE, DISTURBANCE_NODE, JOINT_STATES, REFERENCE
+from ..laws.disturbances import GatedDisturbance
+from ..laws.parameters import DISTURBANCE_PARAMETERS, TIME_ORIGINS, gated_disturbance_from
+from ..sim.lockstep import StampGate
 from .common import (
-    DISTURBANCE,
-    JOINT_STATES,
     LATEST_QOS,
-    REFERENCE,
     RELIABLE_QOS,
     ContractNode,
-    ParameterSpec,
     declare_parameters,
     disturbance_message,
     ns_from_stamp,
     run_node,
 )
-from .lockstep import StampGate
 
-NODE_NAME = "uarm_disturbance"
-
-PARAMETERS = [
-    ParameterSpec("profile", "none", "none, td1 (seed 000 eq. 26) or td2 (eq. 27)"),
-    ParameterSpec("joint", "joint1", "joint the external torque acts on"),
-    ParameterSpec("active_until", 2.0, "plant time (s) after which the disturbance is zero (end of phase 1)"),
-    ParameterSpec("time_offset", 0.0, "plant time (s) of the experiment's t = 0 (time_origin plant)"),
-    ParameterSpec("time_origin", "plant",
-                  "plant: t = plant time - time_offset (lockstep, plant reset to 0); experiment: t counts "
-                  "from the stamp of the controller's first /uarm/controller/reference (realtime)"),
-]
+NODE_NAME = DISTURBANCE_NODE
 
 
 class DisturbanceNode(ContractNode):
-    """Node ``uarm_disturbance``."""
+    """Node ``uarm_disturbance``: a shell over :class:`~uarm_control.laws.disturbances.GatedDisturbance`."""
 
     def __init__(self, **node_options: Any) -> None:
         """``node_options``: ``context``, ``parameter_overrides``, ``cli_args`` (:class:`ContractNode`)."""
         super().__init__(NODE_NAME, **node_options)
-        p = declare_parameters(self, PARAMETERS)
+        self.parameters = declare_parameters(self, DISTURBANCE_PARAMETERS)
+        p = self.parameters
+        # checked now (profile, time_origin, active_until); the joint once the plant's names are known
+        self.disturbance: GatedDisturbance = gated_disturbance_from(p, [p["joint"]])
         self.profile_name: str = p["profile"]
-        self.profile = disturbance_profile(self.profile_name)
         self.joint: str = p["joint"]
-        self.active_until = float(p["active_until"])
-        self.time_offset = float(p["time_offset"])
-        if p["time_origin"] not in ("plant", "experiment"):
-            raise ValueError(f"time_origin must be 'plant' or 'experiment', got {p['time_origin']!r}")
-        self.time_origin: str = p["time_origin"]
+        self.experiment_time = p["time_origin"] == TIME_ORIGINS[1]
         self._experiment_start_ns: int | None = None
         self.gate = StampGate()
         self.published = 0
         self._message = Float64MultiArray()
-        self._joint_index: int | None = None
         self._names: list[str] | None = None
         self._pub = self.create_publisher(Float64MultiArray, DISTURBANCE, RELIABLE_QOS)
         self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS)
-        if self.time_origin == "experiment":
+        if self.experiment_time:
             self.create_subscription(JointState, REFERENCE, self._on_reference, RELIABLE_QOS)
-        self.get_logger().info(f"profile {self.profile_name} on {self.joint} for t < {self.active_until:g} s")
+        self.get_logger().info(f"profile {self.profile_name} on {self.joint} "
+                               f"for t < {self.disturbance.active_until:g} s")
 
     def _on_reference(self, msg: JointState) -> None:
         if self._experiment_start_ns is None:
             self._experiment_start_ns = ns_from_stamp(msg.header.stamp)
 
-    def value_at(self, t: float) -> float:
-        """Disturbance torque (N·m) at plant time ``t`` (s)."""
-        if self.time_origin == "experiment":
-            if self._experiment_start_ns is None:
-                return 0.0  # the experiment has not started
-            local = t - self._experiment_start_ns * 1e-9
-        else:
-            local = t - self.time_offset
-        return self.profile(local) if local < self.active_until else 0.0
+    def _values_at(self, stamp_ns: int) -> list[float]:
+        """Torque per joint at the plant stamp ``stamp_ns``."""
+        if not self.experiment_time:
+            return self.disturbance.at(stamp_ns * 1e-9)
+        values = [0.0] * len(self.disturbance.joint_names)
+        if self._experiment_start_ns is not None:  # else the experiment has not started
+            values[self.disturbance.joint_index] = self.disturbance.torque(
+                stamp_ns * 1e-9 - self._experiment_start_ns * 1e-9)
+        return values
 
     def _on_state(self, msg: JointState) -> None:
-        if not self.gate.first_time(msg.header.stamp):
+        stamp_ns = ns_from_stamp(msg.header.stamp)
+        if not self.gate.first_time(stamp_ns):
             return
         names = list(msg.name)
         if names != self._names:
-            if self.joint not in names:
-                self.get_logger().error(f"joint {self.joint!r} is not in /joint_states {names}",
-                                        throttle_duration_sec=5.0)
+            try:
+                self.disturbance = gated_disturbance_from(self.parameters, names)
+            except ValueError as error:
+                self.get_logger().error(f"{error} ({JOINT_STATES})", throttle_duration_sec=5.0)
                 return
-            self._names, self._joint_index = names, names.index(self.joint)
-        stamp_ns = ns_from_stamp(msg.header.stamp)
-        values = [0.0] * len(names)
-        values[self._joint_index] = self.value_at(stamp_ns * 1e-9)
-        self._pub.publish(disturbance_message(values, stamp_ns, reuse=self._message))
+            self._names = names
+        self._pub.publish(disturbance_message(self._values_at(stamp_ns), stamp_ns, reuse=self._message))
         self.published += 1
 
 

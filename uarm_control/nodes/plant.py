@@ -20,15 +20,11 @@ commands while such a request waits, which one single-threaded executor cannot d
 
 Modes
 -----
-``lockstep``: publish the state of step k, wait for the next command, then advance one period.
-A disturbance stamped with the state it answers (:func:`~uarm_control.nodes.common.disturbance_message`,
-as the ``disturbance`` node sends them) is applied to exactly that step: once a stamped
-disturbance has been received, and while a ``/uarm/disturbance`` publisher is matched, the
-plant also waits for the disturbance answer to step k; a stamped answer to another step is
-never applied (a warning says so). An unstamped disturbance (any other client) is applied
-from the current step on and held; it does not make the plant wait.
-While waiting, the current state is re-published every ``republish_period`` seconds of wall
-time with the same stamp. The plant never advances without a command.
+``lockstep``: publish the state of step k, wait for the next command (and the stamped
+disturbance answer, if a disturbance node answers), then advance one period — the rules are
+:class:`uarm_control.sim.lockstep.LockstepRules`. While waiting, the current state is
+re-published every ``republish_period`` seconds of wall time with the same stamp. The plant
+never advances without a command.
 
 ``realtime``: a dedicated thread steps the plant on the wall clock at ``rate_hz``, holding
 the last command; a command older than ``watchdog_timeout`` is replaced by zero torque.
@@ -53,76 +49,35 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from ..models import build_model, default_payload
-from ..sim.rig import DEFAULT_ENCODER_RESOLUTION, RigConfig, RigSimulator
-from .common import (
+from ..contract import (
     ACTUATORS,
     CLOCK,
     COMMANDS,
     DISTURBANCE,
     JOINT_STATES,
+    LOCKSTEP,
+    PLANT_NODE,
+    PLANT_SERVICES_NODE,
+    REALTIME,
+    RESET_SERVICE,
+    brake_service,
+    motor_service,
+)
+from ..sim.lockstep import DisturbanceVerdict, LockstepRules, actuator_status, checked_command, checked_vector
+from ..sim.parameters import MODEL_PARAMETER, plant_parameter_specs, rig_from
+from .common import (
     LATCHED_QOS,
     LATEST_QOS,
     RELIABLE_QOS,
-    RESET_SERVICE,
     ContractNode,
-    ParameterSpec,
-    brake_service,
-    checked_vector,
     declare_parameters,
     disturbance_stamp,
-    motor_service,
     run_node,
-    split_names,
     stamp_from_ns,
 )
 
-NODE_NAME = "uarm_plant"
-SERVICES_NODE_NAME = "uarm_plant_services"
-MODES = ("lockstep", "realtime")
-
-
-def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
-    """Parameters of ``uarm_plant`` after ``model`` (their defaults depend on the model)."""
-    model = build_model(model_name)
-    n = model.n
-    return [
-        ParameterSpec("joint_names", list(model.joint_names),
-                      "the model's joints in model order (read-only: a params file may list them as a check)"),
-        ParameterSpec("configuration", model.default_configuration,
-                      "one letter per joint: A motor on, P motor off (passive)"),
-        ParameterSpec("brakes_engaged", "", "joints braked at start, comma separated, e.g. 'joint3'"),
-        ParameterSpec("mode", "lockstep", "lockstep or realtime"),
-        ParameterSpec("rate_hz", 1000.0, "state publish / control rate (Hz)"),
-        ParameterSpec("initial_positions", [0.0] * n, "initial joint positions (rad), model order"),
-        ParameterSpec("ideal", False, "true turns off every non-ideality"),
-        ParameterSpec("substeps", model.recommended_substeps, "RK4 substeps per period"),
-        ParameterSpec("gravity", model.default_gravity,
-                      "gravitational acceleration in the plane of motion (m/s^2); 0 for the horizontal UArm II"),
-        ParameterSpec("payload_mass", default_payload(model_name),
-                      "unknown tip payload of the true plant (kg): the model mismatch"),
-        ParameterSpec("friction_viscous", [model.rig_friction[0]] * n,
-                      "viscous friction per joint (N m s/rad)"),
-        ParameterSpec("friction_coulomb", [model.rig_friction[1]] * n,
-                      "Coulomb friction per joint (N m)"),
-        ParameterSpec("friction_smoothing_velocity", RigConfig.friction_smoothing_velocity,
-                      "velocity scale of the tanh-smoothed Coulomb friction (rad/s)"),
-        ParameterSpec("torque_limit", [float(x) for x in model.default_torque_limit],
-                      "motor torque limit per joint (N m)"),
-        ParameterSpec("encoder_resolution", DEFAULT_ENCODER_RESOLUTION, "encoder quantum (rad)"),
-        ParameterSpec("velocity_cutoff_hz", RigConfig.velocity_cutoff_hz,
-                      "low-pass cutoff of the differenced-encoder velocity (Hz)"),
-        ParameterSpec("brake_engage_delay", RigConfig.brake_engage_delay, "brake engagement delay (s)"),
-        ParameterSpec("brake_release_delay", RigConfig.brake_release_delay, "brake release delay (s)"),
-        ParameterSpec("watchdog_timeout", 0.1, "realtime: zero torque if no command for this long (s)"),
-        ParameterSpec("republish_period", 0.1, "lockstep: re-publish the waiting state this often (wall s)"),
-        ParameterSpec("service_timeout", 5.0, "longest wait for a brake change before answering (wall s)"),
-        ParameterSpec("gil_switch_interval", 0.0001,
-                      "realtime: Python thread switch interval of the process (s), so the stepping thread "
-                      "gets the interpreter back quickly"),
-        ParameterSpec("wait_for_disturbance", True,
-                      "lockstep: once stamped disturbances arrive, wait for the answer to each step"),
-    ]
+NODE_NAME = PLANT_NODE
+SERVICES_NODE_NAME = PLANT_SERVICES_NODE
 
 
 class PlantNode(ContractNode):
@@ -131,55 +86,30 @@ class PlantNode(ContractNode):
     def __init__(self, **node_options: Any) -> None:
         """``node_options``: ``context``, ``parameter_overrides``, ``cli_args`` (:class:`ContractNode`)."""
         super().__init__(NODE_NAME, **node_options)
-        model_name = declare_parameters(self, [ParameterSpec(
-            "model", "uarm2", "uarm2, chen2link (seed 001) or flexible_joint (seed 004)")])["model"]
+        model_name = declare_parameters(self, [MODEL_PARAMETER])[MODEL_PARAMETER.name]
         p = declare_parameters(self, plant_parameter_specs(model_name))
-        expected_names = list(build_model(model_name).joint_names)
-        if list(p["joint_names"]) != expected_names:
-            raise ValueError(f"joint_names {p['joint_names']} do not match model {model_name!r}: {expected_names}")
-        if p["mode"] not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {p['mode']!r}")
         self.mode: str = p["mode"]
-        config = RigConfig(
-            model=model_name, rate_hz=float(p["rate_hz"]), substeps=int(p["substeps"]),
-            ideal=bool(p["ideal"]),
-            gravity=float(p["gravity"]),
-            payload_mass=float(p["payload_mass"]),
-            friction_viscous=tuple(p["friction_viscous"]), friction_coulomb=tuple(p["friction_coulomb"]),
-            friction_smoothing_velocity=float(p["friction_smoothing_velocity"]),
-            torque_limit=tuple(p["torque_limit"]),
-            encoder_resolution=float(p["encoder_resolution"]),
-            velocity_cutoff_hz=float(p["velocity_cutoff_hz"]),
-            brake_engage_delay=float(p["brake_engage_delay"]),
-            brake_release_delay=float(p["brake_release_delay"]))
-        self.sim = RigSimulator(config, configuration=p["configuration"],
-                                brakes_engaged=split_names(p["brakes_engaged"]),
-                                initial_positions=p["initial_positions"])
+        self.sim = rig_from({MODEL_PARAMETER.name: model_name, **p})
+        config = self.sim.requested_config
         self.n = self.sim.n
         self.joint_names = list(self.sim.joint_names)
         self.period_ns = self.sim.period_ns
         self.watchdog_timeout = float(p["watchdog_timeout"])
         self.service_timeout = float(p["service_timeout"])
-        self.wait_for_disturbance = bool(p["wait_for_disturbance"])
+        #: Which command and disturbance answer which state (and the inputs held in realtime).
+        self.rules = LockstepRules(self.sim, wait_for_disturbance=bool(p["wait_for_disturbance"]))
 
         #: Guards the simulator and the command / disturbance buffers across threads.
         self.lock = threading.Lock()
         self.brake_changed = threading.Condition(self.lock)
-        self._command = [0.0] * self.n
-        self._disturbance = [0.0] * self.n
-        self._command_ready = False
-        self._disturbance_ready = False
-        self._lockstep_disturbance_client = False
         self._last_command_wall = -math.inf
         self._watchdog_tripped = False
-        self._time_base_ns = 0
         self._reset_count = 0
-        #: Counters for diagnostics and tests.
+        #: Counter for diagnostics and tests.
         self.rejected_messages = 0
-        self.steps_taken = 0
 
         self._state_pub = self.create_publisher(JointState, JOINT_STATES, RELIABLE_QOS)
-        self._clock_pub = self.create_publisher(ClockMsg, CLOCK, RELIABLE_QOS) if self.mode == "lockstep" else None
+        self._clock_pub = self.create_publisher(ClockMsg, CLOCK, RELIABLE_QOS) if self.mode == LOCKSTEP else None
         self._actuators_pub = self.create_publisher(JointState, ACTUATORS, LATCHED_QOS)
         self.create_subscription(Float64MultiArray, COMMANDS, self._on_command, LATEST_QOS)
         self._disturbance_sub = self.create_subscription(Float64MultiArray, DISTURBANCE,
@@ -191,7 +121,7 @@ class PlantNode(ContractNode):
         self._running = True
         self._realtime_thread: threading.Thread | None = None
         self.realtime_stats = RealtimeStats()
-        if self.mode == "lockstep":
+        if self.mode == LOCKSTEP:
             self.create_timer(float(p["republish_period"]), self._republish,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
             with self.lock:
@@ -209,16 +139,18 @@ class PlantNode(ContractNode):
         self.get_logger().info(
             f"{model_name} rig, configuration {self.sim.initial_configuration}, mode {self.mode}, "
             f"{config.rate_hz:g} Hz, {'ideal' if config.ideal else 'non-ideal'}, "
-            f"brakes engaged: {[self.joint_names[i] for i in self.sim.initial_brakes] or 'none'}")
+            f"brakes engaged: {[self.joint_names[i] for i in self.sim.initial_brakes] or 'none'}")  # not a contract name: the word
 
     # -- publishing -------------------------------------------------------------------------------
-    def _stamp_ns(self) -> int:
-        return self._time_base_ns + self.sim.time_ns
+    @property
+    def steps_taken(self) -> int:
+        """Periods stepped since start."""
+        return self.rules.steps_taken
 
     def _publish_state(self) -> None:
         """Publish /clock (lockstep) and /joint_states of the current step; call with the lock held."""
         position, velocity, effort = self.sim.measurement_lists()
-        stamp = stamp_from_ns(self._stamp_ns())
+        stamp = stamp_from_ns(self.rules.stamp_ns)
         if self._clock_pub is not None:
             self._clock_msg.clock = stamp
             self._clock_pub.publish(self._clock_msg)
@@ -230,25 +162,25 @@ class PlantNode(ContractNode):
         self._state_pub.publish(msg)
 
     def _waiting_for_disturbance(self) -> bool:
-        return (self.wait_for_disturbance and self._lockstep_disturbance_client and not self._disturbance_ready
-                and self._disturbance_sub.get_publisher_count() > 0)
+        return self.rules.waiting_for_disturbance(self._disturbance_sub.get_publisher_count())
 
     def _publish_actuators(self) -> None:
         """Publish /uarm/actuators for the current plant time; call with the lock held."""
+        status = actuator_status(self.sim, self.rules.stamp_ns)
         msg = JointState()
-        msg.header.stamp = stamp_from_ns(self._stamp_ns())
-        msg.name = self.joint_names
-        msg.position = [1.0 if self.sim.brake_state(j) else 0.0 for j in range(self.n)]
-        msg.velocity = [1.0 if self.sim.brake_pending(j) else 0.0 for j in range(self.n)]
-        msg.effort = [float(v) for v in self.sim.motor_mask]
+        msg.header.stamp = stamp_from_ns(status.stamp_ns)
+        msg.name = list(status.names)
+        msg.position = list(status.brake_engaged)
+        msg.velocity = list(status.brake_pending)
+        msg.effort = list(status.motor_enabled)
         self._actuators_pub.publish(msg)
 
     def _republish(self) -> None:
         with self.lock:
             self._publish_state()
-            if self._command_ready and self._waiting_for_disturbance():
+            if self.rules.command_ready and self._waiting_for_disturbance():
                 self.get_logger().warning(
-                    f"lockstep: waiting for the /uarm/disturbance answer to t={self.sim.time:.4f} s",
+                    f"lockstep: waiting for the {DISTURBANCE} answer to t={self.sim.time:.4f} s",
                     throttle_duration_sec=2.0)
 
     # -- inputs ---------------------------------------------------------------------------------------
@@ -257,19 +189,16 @@ class PlantNode(ContractNode):
         self.get_logger().error(f"rejected message on {topic}: {error}", throttle_duration_sec=1.0)
 
     def _on_command(self, msg: Float64MultiArray) -> None:
-        data = list(msg.data)
-        if len(data) == self.n:  # entries of joints whose motor is off are ignored, NaN included
-            data = [v if self.sim.motor_mask[i] else 0.0 for i, v in enumerate(data)]
         try:
-            command = checked_vector(data, self.n, "command")
+            command = checked_command(msg.data, self.sim.motor_mask)
         except ValueError as error:
             self._reject(COMMANDS, error)
             return
         with self.lock:
-            self._command = command
+            self.rules.command = command
             self._last_command_wall = time.monotonic()
-            if self.mode == "lockstep":
-                self._command_ready = True
+            if self.mode == LOCKSTEP:
+                self.rules.offer_command(command)
                 self._advance_if_ready()
 
     def _on_disturbance(self, msg: Float64MultiArray) -> None:
@@ -280,31 +209,24 @@ class PlantNode(ContractNode):
             return
         stamp = disturbance_stamp(msg)
         with self.lock:
-            if stamp is not None:
-                self._lockstep_disturbance_client = True
-            if stamp is not None and self.mode == "lockstep" and stamp != self._stamp_ns():
-                # a stamped answer to another state (late, after a start-up race): never misapply it
+            if self.mode == REALTIME:
+                self.rules.stamped_disturbance_seen |= stamp is not None
+                self.rules.disturbance = disturbance  # held from the next tick on
+                return
+            if self.rules.offer_disturbance(disturbance, stamp) is DisturbanceVerdict.OTHER_STEP:
                 self.get_logger().warning(
                     f"disturbance for t={stamp * 1e-9:.4f} s arrived at t={self.sim.time:.4f} s: not applied",
                     throttle_duration_sec=1.0)
                 return
-            self._disturbance = disturbance
-            if self.mode == "lockstep":
-                self._disturbance_ready = True
-                self._advance_if_ready()
+            self._advance_if_ready()
 
     def _advance_if_ready(self) -> None:
         """Lockstep: one period once the command (and expected disturbance) for this step arrived."""
-        if not self._command_ready:
+        brakes_changed = self.rules.advance_if_ready(self._disturbance_sub.get_publisher_count())
+        if brakes_changed is None:
             return
-        if self._waiting_for_disturbance():
-            return
-        revision = self.sim.brake_revision
-        self.sim.advance(self._command, self._disturbance)
-        self.steps_taken += 1
-        self._command_ready = self._disturbance_ready = False
         self._publish_state()
-        if self.sim.brake_revision != revision:
+        if brakes_changed:
             self._publish_actuators()
             self.brake_changed.notify_all()
 
@@ -312,7 +234,7 @@ class PlantNode(ContractNode):
     def _realtime_loop(self) -> None:
         period = self.sim.period
         with self.lock:
-            self._time_base_ns = self.get_clock().now().nanoseconds
+            self.rules.time_base_ns = self.get_clock().now().nanoseconds
             self._publish_state()
             self._publish_actuators()
         next_tick = time.perf_counter() + period
@@ -326,7 +248,7 @@ class PlantNode(ContractNode):
             with self.lock:
                 if not self._running:
                     break
-                command = self._command
+                command = self.rules.command
                 if time.monotonic() - self._last_command_wall > self.watchdog_timeout:
                     if not self._watchdog_tripped and math.isfinite(self._last_command_wall):
                         self.get_logger().warning(
@@ -337,8 +259,8 @@ class PlantNode(ContractNode):
                     self._watchdog_tripped = False
                 revision = self.sim.brake_revision
                 for _ in range(1 + missed):  # plant time stays locked to the wall clock
-                    self.sim.advance(command, self._disturbance)
-                self.steps_taken += 1 + missed
+                    self.sim.advance(command, self.rules.disturbance)
+                self.rules.steps_taken += 1 + missed
                 self._publish_state()
                 if self.sim.brake_revision != revision:
                     self._publish_actuators()
@@ -359,12 +281,12 @@ class PlantNode(ContractNode):
             reset_revision = self._reset_count
             while self.sim.brake_state(joint) != engage:
                 if self._reset_count != reset_revision:
-                    return False, f"{name} brake request cancelled by /uarm/reset"
+                    return False, f"{name} brake request cancelled by {RESET_SERVICE}"
                 if not self.sim.brake_pending(joint):
                     return False, f"{name} brake request superseded by a later request"
                 remaining = deadline - time.monotonic()
                 if remaining <= 0.0:
-                    hint = " (in lockstep the plant advances only on commands)" if self.mode == "lockstep" else ""
+                    hint = " (in lockstep the plant advances only on commands)" if self.mode == LOCKSTEP else ""
                     return False, (f"{name} brake not yet {word} after {self.service_timeout:g} s wall time; "
                                    f"the request stays pending{hint}")
                 self.brake_changed.wait(remaining)
@@ -381,11 +303,9 @@ class PlantNode(ContractNode):
         with self.brake_changed:
             self.sim.reset()
             self._reset_count += 1
-            self._command = [0.0] * self.n
-            self._disturbance = [0.0] * self.n
-            self._command_ready = self._disturbance_ready = False
-            if self.mode == "realtime":
-                self._time_base_ns = self.get_clock().now().nanoseconds
+            self.rules.clear_inputs()
+            if self.mode == REALTIME:
+                self.rules.time_base_ns = self.get_clock().now().nanoseconds
             self._publish_state()
             self._publish_actuators()
             self.brake_changed.notify_all()
@@ -439,7 +359,7 @@ class PlantServices(Node):
         self.create_service(Trigger, RESET_SERVICE, self._on_reset, callback_group=group)
         self._executor = MultiThreadedExecutor(num_threads=max(4, plant.n + 1), context=plant.context)
         self._executor.add_node(self)
-        self._thread = threading.Thread(target=self._spin, name="uarm_plant_services", daemon=True)
+        self._thread = threading.Thread(target=self._spin, name=SERVICES_NODE_NAME, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:

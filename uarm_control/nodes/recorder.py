@@ -24,10 +24,11 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from ..contract import RECORDER_NODE, ParameterSpec
 from ..recording import CONTRACT_TOPICS, BagRecorder, RecordingError, RecordingSummary, TopicSpec, parse_topics
-from .common import ContractNode, ParameterSpec, declare_parameters, make_executor
+from .common import ContractNode, declare_parameters, make_executor
 
-NODE_NAME = "uarm_recorder"
+NODE_NAME = RECORDER_NODE
 
 RECORDER_PARAMETERS = [
     ParameterSpec("output", "", "bag directory to create (must not exist); '' = uarm_<date-time> here"),

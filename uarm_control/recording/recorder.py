@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+from .. import contract
 from .timebase import PlantTimeBase, make_time_base
 from .topics import CONTRACT_TOPICS, StampSource, TopicSpec
 from .writer import RecordingError, SplitBagWriter
@@ -98,7 +99,7 @@ class BagRecorder:
             headerless = [s.name for s in topics if s.stamp is not StampSource.HEADER]
             if headerless and not any(s.plant_clock for s in topics):
                 raise RecordingError(f"time_base 'plant' stamps {headerless} with the latest plant time, "
-                                     f"but neither /joint_states nor /clock is recorded: add one of them "
+                                     f"but neither {contract.JOINT_STATES} nor {contract.CLOCK} is recorded: add one of them "
                                      f"or use time_base 'receive'")
         data = {"time_base": self.time_base.name, "split_seconds": f"{split_seconds:g}",
                 "recorder": f"uarm_control {_package_version()}"}

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from ..contract import DISTURBANCE_STAMP_PREFIX
 from .cdr import MalformedMessage, label_stamp_ns, leading_time_ns
-from .topics import DISTURBANCE_STAMP_PREFIX, StampSource, TopicSpec
+from .topics import StampSource, TopicSpec
 
 TIME_BASES = ("plant", "receive")
 

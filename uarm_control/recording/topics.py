@@ -1,12 +1,13 @@
 """The topics the recorder knows: the contract's (``shared/INTERFACES.md``) and user-named ones.
 
-Pure data, no rclpy: the names repeat ``uarm_control.nodes.common`` (which imports rclpy);
-``test/test_recording_core.py`` checks that both agree.
+Pure data, no rclpy: names and types come from :mod:`uarm_control.contract`.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
+
+from .. import contract
 
 
 class StampSource(Enum):
@@ -46,20 +47,20 @@ class TopicSpec:
     plant_clock: bool = False
 
 
-JOINT_STATES = TopicSpec("/joint_states", "sensor_msgs/msg/JointState", StampSource.HEADER, plant_clock=True)
-COMMANDS = TopicSpec("/effort_controller/commands", "std_msgs/msg/Float64MultiArray")
-DISTURBANCE = TopicSpec("/uarm/disturbance", "std_msgs/msg/Float64MultiArray", StampSource.LABEL)
-REFERENCE = TopicSpec("/uarm/controller/reference", "sensor_msgs/msg/JointState", StampSource.HEADER)
-PHASE = TopicSpec("/uarm/controller/phase", "std_msgs/msg/UInt8", latched=True)
-CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", StampSource.HEADER, plant_clock=True)
+def _contract_topic(name: str, stamp: StampSource = StampSource.LATEST, **flags: bool) -> TopicSpec:
+    return TopicSpec(name, contract.TOPIC_TYPES[name], stamp, **flags)
+
+
+JOINT_STATES = _contract_topic(contract.JOINT_STATES, StampSource.HEADER, plant_clock=True)
+COMMANDS = _contract_topic(contract.COMMANDS)
+DISTURBANCE = _contract_topic(contract.DISTURBANCE, StampSource.LABEL)
+REFERENCE = _contract_topic(contract.REFERENCE, StampSource.HEADER)
+PHASE = _contract_topic(contract.PHASE, latched=True)
+CLOCK = _contract_topic(contract.CLOCK, StampSource.HEADER, plant_clock=True)
 
 #: Every topic of the contract, in the order the recorder subscribes them.
 CONTRACT_TOPICS: tuple[TopicSpec, ...] = (JOINT_STATES, COMMANDS, DISTURBANCE, REFERENCE, PHASE, CLOCK)
 CONTRACT_BY_NAME: dict[str, TopicSpec] = {spec.name: spec for spec in CONTRACT_TOPICS}
-
-#: Label prefix of a stamped disturbance (``uarm_control.nodes.common.DISTURBANCE_STAMP_PREFIX``).
-DISTURBANCE_STAMP_PREFIX = "stamp_ns="
-
 
 def parse_topic(entry: str) -> TopicSpec:
     """A :class:`TopicSpec` from a ``topics`` parameter entry.
@@ -83,7 +84,7 @@ def parse_topic(entry: str) -> TopicSpec:
     parts = entry.strip().split(":")
     name = parts[0].strip()
     if not name.startswith("/") or len(name) < 2:
-        raise ValueError(f"topic {entry!r}: a topic name must be absolute, e.g. /joint_states")
+        raise ValueError(f"topic {entry!r}: a topic name must be absolute, e.g. {contract.JOINT_STATES}")
     if len(parts) == 1:
         if name not in CONTRACT_BY_NAME:
             raise ValueError(f"topic {name!r} is not a contract topic ({', '.join(CONTRACT_BY_NAME)}); "

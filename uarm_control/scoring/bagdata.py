@@ -15,6 +15,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from ..contract import RESET_SERVICE
 from ..recording.metadata import read_custom_data
 from ..recording.topics import JOINT_STATES, PHASE, REFERENCE
 from ..recording.writer import STATE_KEY
@@ -154,26 +155,26 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:
                 if joint_names is None:
                     joint_names = names
                 elif names != joint_names:
-                    raise BagError(f"{name}: /joint_states names change at stamp {stamp} ns: "
+                    raise BagError(f"{name}: {JOINT_STATES.name} names change at stamp {stamp} ns: "
                                    f"{joint_names} -> {names}")
                 n = len(names)
-                sample = (_vector(msg.position, n, "/joint_states position", name, stamp),  # type: ignore[attr-defined]
-                          _vector(msg.effort, n, "/joint_states effort", name, stamp))  # type: ignore[attr-defined]
+                sample = (_vector(msg.position, n, f"{JOINT_STATES.name} position", name, stamp),  # type: ignore[attr-defined]
+                          _vector(msg.effort, n, f"{JOINT_STATES.name} effort", name, stamp))  # type: ignore[attr-defined]
                 arrivals.append((timestamp, stamp))
                 previous = states.setdefault(stamp, sample)
                 if previous is not sample and not (np.array_equal(previous[0], sample[0])
                                                    and np.array_equal(previous[1], sample[1])):
-                    raise BagError(f"{name}: two different /joint_states with stamp {stamp} ns: the bag holds "
-                                   f"more than one run (a /uarm/reset restarts the stamps); record one bag per run")
+                    raise BagError(f"{name}: two different {JOINT_STATES.name} with stamp {stamp} ns: the bag holds "
+                                   f"more than one run (a {RESET_SERVICE} restarts the stamps); record one bag per run")
             elif connection.topic == REFERENCE.name:
                 stamp = _stamp(msg)
                 names = list(msg.name)  # type: ignore[attr-defined]
-                ref = (names, _vector(msg.position, len(names), "/uarm/controller/reference position",  # type: ignore[attr-defined]
+                ref = (names, _vector(msg.position, len(names), f"{REFERENCE.name} position",  # type: ignore[attr-defined]
                                       name, stamp))
                 previous_ref = references.setdefault(stamp, ref)
                 if previous_ref is not ref and (previous_ref[0] != ref[0] or
                                                 not np.array_equal(previous_ref[1], ref[1])):
-                    raise BagError(f"{name}: two different /uarm/controller/reference with stamp {stamp} ns")
+                    raise BagError(f"{name}: two different {REFERENCE.name} with stamp {stamp} ns")
             else:
                 phases.append((timestamp, int(msg.data)))  # type: ignore[attr-defined]
     finally:
@@ -216,7 +217,7 @@ def _on_grid(name: str, joint_names: list[str], states: dict[int, tuple[np.ndarr
              custom: dict[str, str]) -> RunData:
     stamps = np.array(sorted(states), dtype=np.int64)
     if stamps.size < 2:
-        raise BagError(f"{name}: only {stamps.size} distinct /joint_states sample(s); a run needs at least 2")
+        raise BagError(f"{name}: only {stamps.size} distinct {JOINT_STATES.name} sample(s); a run needs at least 2")
     index = {int(s): k for k, s in enumerate(stamps)}
     position = np.array([states[int(s)][0] for s in stamps])
     effort = np.array([states[int(s)][1] for s in stamps])
@@ -230,8 +231,8 @@ def _on_grid(name: str, joint_names: list[str], states: dict[int, tuple[np.ndarr
             continue
         for joint, value in zip(names, values):
             if joint not in column:
-                raise BagError(f"{name}: /uarm/controller/reference at stamp {stamp} ns names {joint!r}, "
-                               f"not a joint of /joint_states {joint_names}")
+                raise BagError(f"{name}: {REFERENCE.name} at stamp {stamp} ns names {joint!r}, "
+                               f"not a joint of {JOINT_STATES.name} {joint_names}")
             reference[k, column[joint]] = value
     phases.sort(key=lambda item: item[0])
     return RunData(name, joint_names, stamps, position, effort, reference, phases, custom, unmatched)

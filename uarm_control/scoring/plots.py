@@ -78,7 +78,7 @@ def plot_run(run: RunData, path: Path | str, score: RunScore | None = None) -> P
     for when, phase in phase_changes(run):
         top.annotate(PHASE_NAMES.get(phase, f"phase {phase}"), xy=(when, 1.0), xycoords=("data", "axes fraction"),
                      xytext=(3, -12), textcoords="offset points", fontsize=8, color="0.3",
-                     bbox={"boxstyle": "square,pad=0.1", "facecolor": "white", "edgecolor": "none", "alpha": 0.8})
+                     bbox={"boxstyle": "square,pad=0.1", "facecolor": "white", "edgecolor": "none", "alpha": 0.8})  # not a contract name: matplotlib
     top.set_ylabel("joint position (°)")
     bottom.set_ylabel("motor torque (N·m)")
     bottom.set_xlabel("time (s)")

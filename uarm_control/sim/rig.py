@@ -26,12 +26,28 @@ from typing import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..contract import UARM2
 from ..models import RobotModel, build_model, default_payload
 from ..models.base import FloatArray
 from .nonidealities import JointFriction, VelocityEstimator, motor_torque, quantize
 
 #: Encoder resolution of the emulated rig: 51 200 counts per joint revolution (rad).
 DEFAULT_ENCODER_RESOLUTION = 2.0 * math.pi / 51200.0
+
+
+def checked_vector(data: Sequence[float], n: int, what: str) -> list[float]:
+    """``data`` as a list of ``n`` finite floats, or ``ValueError`` saying what is wrong (every
+    input of the rig, from the simulator's API or from a message, is checked by this)."""
+    try:
+        values = [float(v) for v in data]
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be {n} numbers, got {data!r}") from None
+    if len(values) != n:
+        raise ValueError(f"{what} has {len(values)} entries, expected {n} (one per joint in model order)")
+    bad = [i for i, v in enumerate(values) if not math.isfinite(v)]
+    if bad:
+        raise ValueError(f"{what} has non-finite entries at indices {bad}: {values}")
+    return values
 
 
 @dataclass(frozen=True)
@@ -42,7 +58,7 @@ class RigConfig:
     model's own default. Reasons for the defaults: ``docs/assumptions.md``.
     """
 
-    model: str = "uarm2"
+    model: str = UARM2
     rate_hz: float = 1000.0
     substeps: int | None = None
     ideal: bool = False
@@ -269,10 +285,6 @@ class RigSimulator:
         self.motor_mask[joint] = 1.0 if enabled else 0.0
         self._motor_mask_list = self.motor_mask.tolist()
 
-    def motor_enabled(self, joint: int) -> bool:
-        self._check_joint(joint)
-        return bool(self.motor_mask[joint])
-
     def _check_joint(self, joint: int) -> None:
         if not 0 <= joint < self.n:
             raise IndexError(f"joint index {joint} out of range 0..{self.n - 1}")
@@ -300,11 +312,6 @@ class RigSimulator:
         self.brake_energy_loss += before - self.model.kinetic_energy(q, qd)
 
     # -- dynamics ----------------------------------------------------------------------------------
-    def applied_torque(self, command: ArrayLike) -> FloatArray:
-        """Motor torque the rig applies for ``command``: disabled motors give 0, then saturation."""
-        return np.array(motor_torque(self._checked_list(command, "command"), self._motor_mask_list,
-                                     self._limit_list))
-
     def acceleration(self, q: ArrayLike, qd: ArrayLike, generalized_force: ArrayLike) -> FloatArray:
         """Constrained joint accelerations for the current brake state (held joints: 0).
 
@@ -416,15 +423,7 @@ class RigSimulator:
             self._measured_velocity = list(self._qd)  # ideal sensor: the true velocity
 
     def _checked_list(self, values: Sequence[float], name: str) -> list[float]:
-        try:
-            out = [float(v) for v in values]
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} must be {self.n} numbers, got {values!r}") from None
-        if len(out) != self.n:
-            raise ValueError(f"{name} needs {self.n} values (one per joint), got {len(out)}")
-        if not all(math.isfinite(v) for v in out):
-            raise ValueError(f"{name} contains non-finite values: {out}")
-        return out
+        return checked_vector(values, self.n, name)
 
     def _checked_vector(self, values: ArrayLike, name: str) -> FloatArray:
         return np.array(self._checked_list(values, name))

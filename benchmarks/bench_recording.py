@@ -1,6 +1,6 @@
 """Throughput figures for docs/recording.md (not a test: prints measurements, asserts nothing).
 
-    python3 run.py exec python test/bench_recording.py [--skip-e2e]
+    python3 run.py exec python benchmarks/bench_recording.py [--skip-e2e]
 
 1. core: BagRecorder.record of a lockstep-like message mix (clock, state, command, reference,
    stamped disturbance per step), real clock, 1-s splits, fsync on: msgs/s per storage;
@@ -11,40 +11,52 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import JointState
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bag_factory import clock, float_array, joint_state, phase  # noqa: E402
+from uarm_control.contract import (CLOCK, COMMANDS, DISTURBANCE, EXECUTABLES, JOINT_STATES, PHASE, RECORDER_NODE,
+                                   REFERENCE, UARM_JOINTS, disturbance_stamp_label)
+from uarm_control.harness.demo import TARGETS_DEG
+from uarm_control.harness.domain import private_domain
+from uarm_control.harness.inprocess import overrides
+from uarm_control.harness.processes import executable
+from uarm_control.nodes.common import make_executor, stamp_from_ns
+from uarm_control.nodes.pd_client import PdClient
+from uarm_control.nodes.plant import PlantNode
+from uarm_control.nodes.recorder import RecorderNode
+from uarm_control.recording import BagRecorder
+from uarm_control.recording.cdr import leading_time_ns
+from uarm_control.recording.synthetic import clock, float_array, joint_state, phase
+from uarm_control.scoring import load_run, score_run
 
-from uarm_control.recording import BagRecorder  # noqa: E402
-from uarm_control.recording.cdr import leading_time_ns  # noqa: E402
-from uarm_control.scoring import load_run, score_run  # noqa: E402
-
-NAMES = ["joint1", "joint2", "joint3"]
+NAMES = list(UARM_JOINTS)
 
 
 def lockstep_mix(steps: int) -> list[tuple[str, bytes]]:
-    out = [("/uarm/controller/phase", phase(1))]
+    out = [(PHASE, phase(1))]
     for k in range(steps):
         stamp = k * 1_000_000
-        out += [("/clock", clock(stamp)),
-                ("/joint_states", joint_state(stamp, NAMES, [k * 1e-4, 0.1, 0.0], [0.0] * 3, [0.1, 0.0, 0.2])),
-                ("/effort_controller/commands", float_array([0.1, 0.0, 0.2])),
-                ("/uarm/controller/reference", joint_state(stamp, ["joint2"], [0.3], [0.0])),
-                ("/uarm/disturbance", float_array([0.2, 0.0, 0.0], f"stamp_ns={stamp}"))]
+        out += [(CLOCK, clock(stamp)),
+                (JOINT_STATES, joint_state(stamp, NAMES, [k * 1e-4, 0.1, 0.0], [0.0] * 3, [0.1, 0.0, 0.2])),
+                (COMMANDS, float_array([0.1, 0.0, 0.2])),
+                (REFERENCE, joint_state(stamp, NAMES[1:2], [0.3], [0.0])),
+                (DISTURBANCE, float_array([0.2, 0.0, 0.0], disturbance_stamp_label(stamp)))]
         if k == 2500:
-            out.append(("/uarm/controller/phase", phase(2)))
+            out.append((PHASE, phase(2)))
     return out
 
 
@@ -78,7 +90,7 @@ def _env(domain: int) -> dict:
 
 
 def _pd_demo(domain: int, duration: float) -> dict:
-    out = subprocess.run([str(Path(sys.executable).parent / "pd_demo"), "--duration", str(duration),
+    out = subprocess.run([executable("pd_demo"), "--duration", str(duration),
                           "--domain-id", str(domain)], env=_env(domain), capture_output=True, text=True, check=True)
     text = out.stdout
     return json.loads(text[text.index("{"):text.rindex("}") + 1])
@@ -87,9 +99,9 @@ def _pd_demo(domain: int, duration: float) -> dict:
 def bench_end_to_end(directory: Path, storage: str, domain: int, duration: float = 5.0) -> dict:
     alone = _pd_demo(domain, duration)["steps_per_second"]
     bag = directory / f"e2e_{storage}"
-    recorder = subprocess.Popen([str(Path(sys.executable).parent / "recorder"), "--ros-args",
+    recorder = subprocess.Popen([executable(EXECUTABLES[RECORDER_NODE]), "--ros-args",
                                  "-p", f"output:={bag}", "-p", f"storage:={storage}", "-p",
-                                 "topics:=['/joint_states','/clock','/effort_controller/commands']"],
+                                 f"topics:=['{JOINT_STATES}','{CLOCK}','{COMMANDS}']"],
                                 env=_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     time.sleep(2.0)
     recorded = _pd_demo(domain, duration)["steps_per_second"]
@@ -97,7 +109,7 @@ def bench_end_to_end(directory: Path, storage: str, domain: int, duration: float
     recorder.send_signal(signal.SIGTERM)
     log = recorder.communicate(timeout=30)[0]
     with Reader(bag) as reader:
-        stamps = sorted({leading_time_ns(d) for c, _, d in reader.messages() if c.topic == "/joint_states"})
+        stamps = sorted({leading_time_ns(d) for c, _, d in reader.messages() if c.topic == JOINT_STATES})
         total = reader.message_count
     steps = np.diff(np.array(stamps)) if len(stamps) > 1 else np.array([])
     return {"plant_steps_per_s_alone": alone, "plant_steps_per_s_recorded": recorded,
@@ -110,13 +122,7 @@ def bench_end_to_end(directory: Path, storage: str, domain: int, duration: float
 
 def bench_in_process(directory: Path, storage: str, domain: int, duration: float = 5.0) -> dict:
     """Plant, PD client and RecorderNode on one executor (how an in-process study runs them)."""
-    from rclpy.context import Context
-    from rclpy.parameter import Parameter
 
-    from uarm_control.cli.pd_demo import TARGETS_DEG, PdClient
-    from uarm_control.nodes.common import make_executor
-    from uarm_control.nodes.plant import PlantNode
-    from uarm_control.nodes.recorder import RecorderNode
 
     result = {}
     for with_recorder in (False, True):
@@ -129,14 +135,14 @@ def bench_in_process(directory: Path, storage: str, domain: int, duration: float
             nodes = [plant, client]
             bag = directory / f"inproc_{storage}"
             if with_recorder:
-                nodes.append(RecorderNode(context=context, parameter_overrides=[
-                    Parameter("output", value=str(bag)), Parameter("storage", value=storage)]))
+                nodes.append(RecorderNode(context=context, parameter_overrides=overrides(
+                    {"output": str(bag), "storage": storage})))
             executor = make_executor(context)
             for node in nodes:
                 executor.add_node(node)
             subscribers = 2 if with_recorder else 1
             deadline = time.monotonic() + 20
-            while plant.count_subscribers("/joint_states") < subscribers and time.monotonic() < deadline:
+            while plant.count_subscribers(JOINT_STATES) < subscribers and time.monotonic() < deadline:
                 executor.spin_once(timeout_sec=0.05)
             client.enabled = True
             start_steps, wall0 = plant.steps_taken, time.perf_counter()
@@ -149,7 +155,7 @@ def bench_in_process(directory: Path, storage: str, domain: int, duration: float
                 summary = nodes[-1].close()
                 with Reader(bag) as reader:
                     stamps = sorted({leading_time_ns(d) for c, _, d in reader.messages()
-                                     if c.topic == "/joint_states"})
+                                     if c.topic == JOINT_STATES})
                 result["recorded_messages"] = summary.message_count
                 result["missing_states"] = int(np.sum(np.diff(stamps) // 1_000_000 - 1))
                 result["first_state_s"] = stamps[0] * 1e-9
@@ -165,24 +171,17 @@ def bench_node_drain(directory: Path, storage: str, domain: int, count: int = 45
 
     ``count`` stays below Fast DDS's default ``max_samples`` (5000) of the publisher's history.
     """
-    from rclpy.context import Context
-    from rclpy.parameter import Parameter
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import JointState
 
-    from uarm_control.nodes.common import make_executor, stamp_from_ns
-    from uarm_control.nodes.recorder import RecorderNode
 
     context = Context()
     context.init(domain_id=domain)
     recorder = None
     try:
-        recorder = RecorderNode(context=context, parameter_overrides=[
-            Parameter("output", value=str(directory / f"drain_{storage}")), Parameter("storage", value=storage),
-            Parameter("queue_depth", value=queue)])
+        recorder = RecorderNode(context=context, parameter_overrides=overrides(
+            {"output": str(directory / f"drain_{storage}"), "storage": storage, "queue_depth": queue}))
         source = rclpy_node(context)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=count, reliability=ReliabilityPolicy.RELIABLE)
-        publisher = source.create_publisher(JointState, "/joint_states", qos)
+        publisher = source.create_publisher(JointState, JOINT_STATES, qos)
         executor = make_executor(context)
         executor.add_node(recorder)
         while publisher.get_subscription_count() < 1:
@@ -205,25 +204,31 @@ def bench_node_drain(directory: Path, storage: str, domain: int, count: int = 45
         context.try_shutdown()
 
 
-def rclpy_node(context):
-    from rclpy.node import Node
-
+def rclpy_node(context: Context) -> Node:
     return Node("bench_source", context=context)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--skip-e2e", action="store_true")
-    parser.add_argument("--domain-id", type=int, default=181)
+    parser.add_argument("--domain-id", type=int, default=0, help="first of three ROS domain ids (default: free ones)")
     args = parser.parse_args()
+    with contextlib.ExitStack() as stack:
+        domains = ([args.domain_id + k for k in (0, 10, 20)] if args.domain_id
+                   else [stack.enter_context(private_domain()) for _ in range(3)])
+        run(args, domains)
+
+
+def run(args: argparse.Namespace, domains: list[int]) -> None:
+    """The benchmarks on the ROS domains ``domains`` (end to end, in process, node drain)."""
     with tempfile.TemporaryDirectory(dir=os.environ.get("BENCH_DIR")) as tmp:
         results = {"core": bench_core(Path(tmp)),
-                   "node_drain": {storage: bench_node_drain(Path(tmp), storage, args.domain_id + 20)
+                   "node_drain": {storage: bench_node_drain(Path(tmp), storage, domains[2])
                                   for storage in ("sqlite3", "mcap")},
-                   "in_process": {storage: bench_in_process(Path(tmp), storage, args.domain_id + 10)
+                   "in_process": {storage: bench_in_process(Path(tmp), storage, domains[1])
                                   for storage in ("sqlite3", "mcap")}}
         if not args.skip_e2e:
-            results["end_to_end"] = {storage: bench_end_to_end(Path(tmp), storage, args.domain_id)
+            results["end_to_end"] = {storage: bench_end_to_end(Path(tmp), storage, domains[0])
                                      for storage in ("sqlite3", "mcap")}
         print(json.dumps(results, indent=2))
         if os.environ.get("BENCH_KEEP"):  # keep the bags for a look

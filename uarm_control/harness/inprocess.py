@@ -1,6 +1,6 @@
 """One APA experiment with the plant, disturbance and controller nodes in this process (lockstep).
 
-Used by the ``study`` and by the tests. The nodes are the real ones (``uarm_plant``,
+Used by the ``study``, the benchmarks and the tests. The nodes are the real ones (``uarm_plant``,
 ``uarm_disturbance``, ``uarm_controller``) spun by one executor on their own ROS context and
 domain; extra nodes (a recorder, test probes) can be added. Start-up order makes the run exact:
 plant and disturbance first; the controller only once the disturbance node has answered the
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import rclpy.logging
@@ -19,29 +20,41 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..laws.apa import Phase
+from ..contract import (
+    CONTROLLER_NODE,
+    DISTURBANCE_NODE,
+    LOCKSTEP,
+    PLANT_NODE,
+    PLANT_SERVICES_NODE,
+    RECORDER_NODE,
+    Phase,
+)
+from ..experiment import ExperimentParameters
 from ..nodes.common import make_executor
-from ..nodes.controller import NODE_NAME as CONTROLLER_NODE
 from ..nodes.controller import ControllerNode
-from ..nodes.disturbance import NODE_NAME as DISTURBANCE_NODE
 from ..nodes.disturbance import DisturbanceNode
-from ..nodes.plant import NODE_NAME as PLANT_NODE
-from ..nodes.plant import SERVICES_NODE_NAME as SERVICES_NODE
 from ..nodes.plant import PlantNode
+from ..nodes.recorder import RecorderNode
+
+__all__ = ["RunSpec", "RunOutcome", "run_experiment", "recorder_factory", "overrides"]
+
+#: Wall-clock re-publish period of the waiting plant state in these runs (s): short, so a
+#: start-up race costs little.
+REPUBLISH_PERIOD = 0.02
 
 
 @dataclass
 class RunSpec:
-    """What to run: the law, the disturbance, and parameter overrides per node."""
+    """What to run: the nodes' parameters (law and disturbance profile included) and a time limit."""
 
-    law: str = "ct"
-    disturbance: str = "none"
-    design_file: str = ""
-    plant: dict[str, Any] = field(default_factory=dict)
-    controller: dict[str, Any] = field(default_factory=dict)
-    disturbance_parameters: dict[str, Any] = field(default_factory=dict)
+    parameters: ExperimentParameters = field(default_factory=ExperimentParameters)
     timeout: float = 300.0
     """Wall-clock limit (s) of the whole run."""
+
+    @property
+    def label(self) -> str:
+        """``law/profile``, for messages."""
+        return f"{self.parameters.controller.get('law', '?')}/{self.parameters.disturbance.get('profile', '?')}"
 
 
 @dataclass
@@ -57,8 +70,18 @@ class RunOutcome:
     fault_reason: str = ""
 
 
-def _overrides(values: dict[str, Any]) -> list[Parameter]:
+def overrides(values: dict[str, Any]) -> list[Parameter]:
+    """ROS parameter overrides of a ``{name: value}`` mapping."""
     return [Parameter(name, value=value) for name, value in values.items()]
+
+
+def recorder_factory(bag: Path | str, *, storage: str = "sqlite3", controller: str = "",
+                     disturbance: str = "") -> Callable[[Context], Node]:
+    """An ``extra_nodes`` factory: a recorder writing every contract topic to ``bag``, labelled."""
+    def make(context: Context) -> Node:
+        return RecorderNode(context=context, parameter_overrides=overrides(
+            {"output": str(bag), "storage": storage, "controller": controller, "disturbance": disturbance}))
+    return make
 
 
 def run_experiment(spec: RunSpec, *, domain_id: int,
@@ -67,40 +90,40 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
     """Run one lockstep APA experiment to its end and return the outcome.
 
     ``extra_nodes`` are factories called with the run's context before the controller starts
-    (e.g. a recorder), so they see every message. ``on_progress(plant_time)`` is called now
-    and then. ``quiet`` keeps the nodes' informational log lines out of the terminal
+    (e.g. :func:`recorder_factory`), so they see every message. ``on_progress(plant_time)`` is
+    called now and then. ``quiet`` keeps the nodes' informational log lines out of the terminal
     (warnings and errors still show). Raises ``RuntimeError`` on a fault or a timeout.
     """
     if quiet:
-        for name in (PLANT_NODE, SERVICES_NODE, CONTROLLER_NODE, DISTURBANCE_NODE, "uarm_recorder"):
+        for name in (PLANT_NODE, PLANT_SERVICES_NODE, CONTROLLER_NODE, DISTURBANCE_NODE, RECORDER_NODE):
             rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
     context = Context()
     context.init(domain_id=domain_id)
     nodes: list[Node] = []
     executor = make_executor(context)
+    p = spec.parameters
     try:
-        plant_parameters = {**spec.plant, "mode": "lockstep",
-                            "republish_period": min(0.02, float(spec.plant.get("republish_period", 0.02)))}
-        plant = PlantNode(context=context, parameter_overrides=_overrides(plant_parameters))
-        disturbance = DisturbanceNode(context=context, parameter_overrides=_overrides(
-            {**spec.disturbance_parameters, "profile": spec.disturbance}))
+        plant_parameters = {**p.plant, "mode": LOCKSTEP,
+                            "republish_period": min(REPUBLISH_PERIOD, float(p.plant.get("republish_period", 0.02)))}
+        plant = PlantNode(context=context, parameter_overrides=overrides(plant_parameters))
+        disturbance = DisturbanceNode(context=context, parameter_overrides=overrides(dict(p.disturbance)))
         nodes += [plant, disturbance]
         nodes += [factory(context) for factory in extra_nodes]
         for node in nodes:
             executor.add_node(node)
         wall0 = time.monotonic()
         deadline = wall0 + spec.timeout
-        while not plant._lockstep_disturbance_client:  # the disturbance node answered state 0
+        while not plant.rules.stamped_disturbance_seen:  # the disturbance node answered state 0
             if time.monotonic() > deadline:
                 raise RuntimeError("the disturbance node never answered the plant")
             executor.spin_once(timeout_sec=0.02)
-        controller = ControllerNode(context=context, parameter_overrides=_overrides(
-            {**spec.controller, "law": spec.law, "design_file": spec.design_file, "hold_after_done": False}))
+        controller = ControllerNode(context=context, parameter_overrides=overrides(
+            {**p.controller, "hold_after_done": False}))
         nodes.append(controller)
         executor.add_node(controller)
         while not controller.finished.done():
             if time.monotonic() > deadline:
-                raise RuntimeError(f"run {spec.law}/{spec.disturbance} timed out at plant time {plant.sim.time:.3f} s")
+                raise RuntimeError(f"run {spec.label} timed out at plant time {plant.sim.time:.3f} s")
             executor.spin_until_future_complete(controller.finished, timeout_sec=0.25)
             if on_progress is not None:
                 on_progress(plant.sim.time)
@@ -111,7 +134,7 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
         outcome = RunOutcome(spec, int(controller.experiment.phase), plant.sim.time, plant.steps_taken,
                              time.monotonic() - wall0, plant.sim.q.tolist(), controller.experiment.fault_reason)
         if outcome.final_phase == Phase.FAULT:
-            raise RuntimeError(f"run {spec.law}/{spec.disturbance} faulted: {outcome.fault_reason}")
+            raise RuntimeError(f"run {spec.label} faulted: {outcome.fault_reason}")
         return outcome
     finally:
         for node in reversed(nodes):

@@ -1,4 +1,5 @@
-"""The shipped parameter files (``config/*.yaml``), found wherever the package is installed."""
+"""The shipped parameter files (``config/*.yaml``), found wherever the package is installed, and
+the experiment parameters they give."""
 from __future__ import annotations
 
 import sys
@@ -7,29 +8,31 @@ from typing import Any
 
 import yaml
 
+from ..contract import COMPUTED_TORQUE, CONTROLLER_NODE, DISTURBANCE_NODE, PLANT_NODE
+from ..experiment import ExperimentParameters
+
 PACKAGE = "uarm_control"
 #: params file of each node (``config/<file>``) and the node name it configures
-NODE_FILES = {"uarm_plant": "plant.yaml", "uarm_controller": "controller.yaml",
-              "uarm_disturbance": "disturbance.yaml"}
+NODE_FILES = {PLANT_NODE: "plant.yaml", CONTROLLER_NODE: "controller.yaml", DISTURBANCE_NODE: "disturbance.yaml"}
 
 
 def config_dir() -> Path:
     """``share/uarm_control/config`` of an installed package, else the source tree's ``config/``."""
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-
+    except ImportError:  # optional: present on a ROS install and with the PyPI wheels
+        get_package_share_directory = None
+    if get_package_share_directory is not None:
         try:
             shared = Path(get_package_share_directory(PACKAGE)) / "config"
             if shared.is_dir():
                 return shared
         except (PackageNotFoundError, OSError):  # not installed by colcon / AMENT_PREFIX_PATH unset
             pass
-    except ImportError:
-        pass
     candidates = [Path(__file__).resolve().parents[2] / "config",    # source tree / editable install
                   Path(sys.prefix) / "share" / PACKAGE / "config"]     # pip install . (data files)
     for candidate in candidates:
-        if (candidate / "plant.yaml").is_file():
+        if (candidate / NODE_FILES[PLANT_NODE]).is_file():
             return candidate
     raise FileNotFoundError(f"cannot find the {PACKAGE} config directory (ament index, {candidates})")
 
@@ -42,3 +45,15 @@ def node_parameters(node: str, directory: Path | None = None) -> dict[str, Any]:
         return dict(data[node]["ros__parameters"])
     except (KeyError, TypeError):
         raise ValueError(f"{path} has no {node}: ros__parameters section") from None
+
+
+def experiment_parameters(law: str, profile: str, design_file: str = "", directory: Path | None = None,
+                          ) -> ExperimentParameters:
+    """The parameters of one seed-000 run: the params files of ``directory`` (default: the shipped
+    ones) with ``law``, ``profile`` and ``design_file`` (not used by ``ct``, which then takes
+    Table 2's gains)."""
+    return ExperimentParameters(
+        plant=node_parameters(PLANT_NODE, directory),
+        controller={**node_parameters(CONTROLLER_NODE, directory), "law": law,
+                    "design_file": "" if law == COMPUTED_TORQUE else str(design_file)},
+        disturbance={**node_parameters(DISTURBANCE_NODE, directory), "profile": profile})

@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m uarm_control.bench [--quick] [--sections ...] [--json PATH]``.
+"""Benchmarks: ``python benchmarks/bench.py [--quick] [--sections ...] [--json PATH]``.
 
 Prints one JSON object (medians over ``--repeats`` runs, and the machine it ran on):
 
@@ -6,7 +6,7 @@ lockstep
     simulated steps per second of the APA experiment (full physics and control, μ law, τd1):
     the plant, disturbance and controller nodes in one process (with and without the recorder,
     as the study runs them), as separate processes, and the same loop with no ROS at all
-    (``runs/bare.py``: the physical limit of this design); real-time factor at 1 kHz, the ratio
+    (``uarm_control.experiment``: the physical limit of this design); real-time factor at 1 kHz, the ratio
     ROS / bare, and the rclpy floor (a two-message ping-pong, the least a lockstep step costs).
 realtime
     the plant stepping on the wall clock at 1 kHz and 500 Hz with the controller answering, for
@@ -29,7 +29,6 @@ import os
 import platform
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -37,6 +36,43 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.task import Future
+from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, UInt8
+
+from uarm_control.atomic import atomic_path
+from uarm_control.cli.design import main as design
+from uarm_control.cli.study import main as study
+from uarm_control.contract import (
+    COMPUTED_TORQUE,
+    CONTROLLER_NODE,
+    DISTURBANCE_NODE,
+    EXECUTABLES,
+    JOINT_STATES,
+    PHASE,
+    PLANT_NODE,
+    REALTIME,
+    UARM_JOINTS,
+    Phase,
+)
+from uarm_control.experiment import build_experiment, run_apa
+from uarm_control.harness.config import NODE_FILES, config_dir, experiment_parameters
+from uarm_control.harness.domain import private_domain
+from uarm_control.harness.inprocess import RunSpec, overrides, recorder_factory, run_experiment
+from uarm_control.harness.processes import NodeProcesses
+from uarm_control.nodes.common import LATCHED_QOS, RELIABLE_QOS, make_executor, ns_from_stamp
+from uarm_control.nodes.controller import ControllerNode
+from uarm_control.nodes.plant import PlantNode
+from uarm_control.recording import BagRecorder
+from uarm_control.scoring import load_run, score_run
+from uarm_control.synthesis.design_file import design_to_dict, write_design_file
+from uarm_control.synthesis.pipeline import DesignOptions, design_all
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_recording import lockstep_mix  # noqa: E402  (the same message mix as the recording benchmark)
 
 SECTIONS = ("lockstep", "realtime", "synthesis", "study", "bags")
 
@@ -65,11 +101,8 @@ def machine() -> dict[str, Any]:
 # -- design file used by several sections ---------------------------------------------------------
 def ensure_design(workdir: Path) -> Path:
     path = workdir / "design.json"
-    if not path.exists():
-        from .cli.design import main as design
-
-        if design(["--json", str(path), "--no-lmi", "-q"]) != 0:
-            raise RuntimeError("design failed")
+    if not path.exists() and design(["--json", str(path), "--no-lmi", "-q"]) != 0:
+        raise RuntimeError("design failed")
     return path
 
 
@@ -77,47 +110,17 @@ def ensure_design(workdir: Path) -> Path:
 LAW, PROFILE = "mu", "td1"
 
 
-def _experiment_parts():
-    from .runs.config import node_parameters
-
-    return (node_parameters("uarm_plant"), node_parameters("uarm_controller"),
-            node_parameters("uarm_disturbance"))
-
-
 def bench_bare(design_file: Path) -> float:
     """Steps per second of the ROS-free loop (physics + control + disturbance)."""
-    from .laws import ApaExperiment, tau_d1
-    from .models import build_model
-    from .nodes.controller import load_law
-    from .runs.bare import run_apa
-    from .sim.rig import RigConfig, RigSimulator
-
-    gains, robust = load_law(LAW, str(design_file), 1e-3)
-    sim = RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"])
-    experiment = ApaExperiment(build_model("uarm2"), gains, robust)
+    parts = build_experiment(experiment_parameters(LAW, PROFILE, str(design_file)))
     start = time.perf_counter()
-    run = run_apa(sim, experiment, lambda t: np.array([tau_d1(t) if t < 2.0 else 0.0, 0.0, 0.0]))
+    run = run_apa(parts.sim, parts.controller, parts.disturbance)
     return (len(run.time) - 1) / (time.perf_counter() - start)
 
 
 def bench_in_process(design_file: Path, domain: int, recorder: bool, workdir: Path) -> float:
-    from rclpy.parameter import Parameter
-
-    from .runs.inprocess import RunSpec, run_experiment
-
-    plant, controller, disturbance = _experiment_parts()
-    extra = []
-    if recorder:
-        from .nodes.recorder import RecorderNode
-
-        bag = Path(tempfile.mkdtemp(dir=workdir)) / "bag"
-
-        def make(context):
-            return RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(bag))])
-        extra.append(make)
-    spec = RunSpec(law=LAW, disturbance=PROFILE, design_file=str(design_file), plant=plant,
-                   controller={k: v for k, v in controller.items() if k not in ("law", "design_file")},
-                   disturbance_parameters={k: v for k, v in disturbance.items() if k != "profile"})
+    extra = [recorder_factory(Path(tempfile.mkdtemp(dir=workdir)) / "bag")] if recorder else []
+    spec = RunSpec(experiment_parameters(LAW, PROFILE, str(design_file)))
     marks: list[tuple[float, float]] = []
     outcome = run_experiment(spec, domain_id=domain, extra_nodes=extra, quiet=True,
                              on_progress=lambda t: marks.append((time.perf_counter(), t)))
@@ -128,17 +131,7 @@ def bench_in_process(design_file: Path, domain: int, recorder: bool, workdir: Pa
 
 def bench_processes(design_file: Path, domain: int) -> float:
     """Steps per second with plant, disturbance and controller as separate lockstep processes."""
-    from rclpy.context import Context
-    from rclpy.node import Node
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import UInt8
-
-    from .nodes.common import JOINT_STATES, LATCHED_QOS, PHASE, RELIABLE_QOS, make_executor, ns_from_stamp
-    from .runs.config import config_dir
-
     config = config_dir()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    exe = Path(sys.executable).parent
     context = Context()
     context.init(domain_id=domain)
     node = Node("uarm_bench_monitor", context=context)
@@ -150,29 +143,23 @@ def bench_processes(design_file: Path, domain: int) -> float:
     node.create_subscription(UInt8, PHASE, lambda m: phases.append(m.data), LATCHED_QOS)
     executor = make_executor(context)
     executor.add_node(node)
-    procs = []
     try:
-        def start(name, *args):
-            procs.append(subprocess.Popen([str(exe / name), "--ros-args", *args], env=env,
-                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        start("plant_sim", "--params-file", str(config / "plant.yaml"))
-        start("disturbance", "--params-file", str(config / "disturbance.yaml"), "-p", f"profile:={PROFILE}")
-        deadline = time.monotonic() + 60
-        while not samples and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        time.sleep(1.0)  # let the disturbance node answer the plant first
-        start("controller", "--params-file", str(config / "controller.yaml"), "-p", f"law:={LAW}",
-              "-p", f"design_file:={design_file}", "-p", "hold_after_done:=false")
-        while 3 not in phases and time.monotonic() < deadline + 60:
-            executor.spin_once(timeout_sec=0.05)
+        with NodeProcesses(domain, stop_timeout=10) as nodes:
+            nodes.start(EXECUTABLES[PLANT_NODE], "--params-file", str(config / NODE_FILES[PLANT_NODE]))
+            nodes.start(EXECUTABLES[DISTURBANCE_NODE], "--params-file", str(config / NODE_FILES[DISTURBANCE_NODE]),
+                        "-p", f"profile:={PROFILE}")
+            deadline = time.monotonic() + 60
+            while not samples and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+            time.sleep(1.0)  # let the disturbance node answer the plant first
+            nodes.start(EXECUTABLES[CONTROLLER_NODE], "--params-file", str(config / NODE_FILES[CONTROLLER_NODE]),
+                        "-p", f"law:={LAW}", "-p", f"design_file:={design_file}", "-p", "hold_after_done:=false")
+            while Phase.DONE not in phases and time.monotonic() < deadline + 60:
+                executor.spin_once(timeout_sec=0.05)
         moving = [(w, s) for w, s in samples if s > 0]
         (w0, s0), (w1, s1) = moving[0], moving[-1]
         return (s1 - s0) * 1e-6 / (w1 - w0)
     finally:
-        from .runs.processes import stop_process
-
-        for p in procs:
-            stop_process(p, timeout=10)
         node.destroy_node()
         executor.shutdown()
         context.try_shutdown()
@@ -180,23 +167,14 @@ def bench_processes(design_file: Path, domain: int) -> float:
 
 def bench_floor(domain: int, trips: int = 3000) -> float:
     """Round trips per second of the smallest lockstep exchange: a JointState out, a command back."""
-    from rclpy.context import Context
-    from rclpy.node import Node
-    from rclpy.task import Future
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray
-
-    from .nodes.common import RELIABLE_QOS, make_executor
-
     context = Context()
     context.init(domain_id=domain)
     a, b = Node("floor_a", context=context), Node("floor_b", context=context)
     state_pub = a.create_publisher(JointState, "/bench/state", RELIABLE_QOS)
     command_pub = b.create_publisher(Float64MultiArray, "/bench/command", RELIABLE_QOS)
     done, count = Future(), [0]
-    state = JointState(name=["joint1", "joint2", "joint3"])
+    state = JointState(name=list(UARM_JOINTS))
     command = Float64MultiArray()
-
     def on_command(_):
         count[0] += 1
         if count[0] >= trips:
@@ -254,22 +232,14 @@ def section_lockstep(workdir: Path, repeats: int, domain: int) -> dict[str, Any]
 
 # -- realtime ---------------------------------------------------------------------------------------
 def bench_realtime(design_file: Path, domain: int, rate_hz: float, seconds: float) -> dict[str, Any]:
-    from rclpy.context import Context
-    from rclpy.parameter import Parameter
-
-    from .nodes.common import make_executor
-    from .nodes.controller import ControllerNode
-    from .nodes.plant import PlantNode
-    from .runs.config import node_parameters
-
     context = Context()
     context.init(domain_id=domain)
-    plant_params = {**node_parameters("uarm_plant"), "mode": "realtime", "rate_hz": rate_hz}
-    plant = PlantNode(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in plant_params.items()])
-    controller = ControllerNode(context=context, parameter_overrides=[
-        Parameter("law", value="hinf"), Parameter("design_file", value=str(design_file)),
-        Parameter("rate_hz", value=rate_hz)]) if rate_hz == 1000.0 else ControllerNode(
-        context=context, parameter_overrides=[Parameter("law", value="ct"), Parameter("rate_hz", value=rate_hz)])
+    parameters = experiment_parameters("hinf" if rate_hz == 1000.0 else COMPUTED_TORQUE, PROFILE, str(design_file))
+    plant = PlantNode(context=context, parameter_overrides=overrides(
+        {**parameters.plant, "mode": REALTIME, "rate_hz": rate_hz}))
+    controller = ControllerNode(context=context, parameter_overrides=overrides(
+        {"law": parameters.controller["law"], "design_file": parameters.controller["design_file"],
+         "rate_hz": rate_hz}))
     executor = make_executor(context)
     executor.add_node(plant)
     executor.add_node(controller)
@@ -295,16 +265,12 @@ def section_realtime(workdir: Path, repeats: int, domain: int, seconds: float) -
 
 # -- synthesis --------------------------------------------------------------------------------------
 def section_synthesis(workdir: Path, repeats: int) -> dict[str, Any]:
-    from .synthesis.pipeline import DesignOptions, design_all
-
     totals, per_method, mu_iterations = [], {}, {}
     for _ in range(repeats):
         start = time.perf_counter()
         designs = design_all(DesignOptions(lmi_crosscheck=False), log=lambda m: None)
         totals.append(time.perf_counter() - start)
         path = workdir / "bench_design.json"
-        from .synthesis.design_file import design_to_dict, write_design_file
-
         data = design_to_dict(designs, DesignOptions(lmi_crosscheck=False), total_seconds=totals[-1])
         write_design_file(path, data)
         for phase, methods in data["timings_s"]["per_method"].items():
@@ -322,8 +288,6 @@ def section_synthesis(workdir: Path, repeats: int) -> dict[str, Any]:
 
 # -- study ------------------------------------------------------------------------------------------
 def section_study(workdir: Path, jobs: int | None = None) -> dict[str, Any]:
-    from .cli.study import main as study
-
     out = workdir / "study"
     args = ["--output", str(out), "--no-progress"] + (["--jobs", str(jobs)] if jobs else [])
     start = time.perf_counter()
@@ -342,22 +306,7 @@ def section_study(workdir: Path, jobs: int | None = None) -> dict[str, Any]:
 # -- bags -------------------------------------------------------------------------------------------
 def section_bags(workdir: Path, repeats: int, steps: int = 5000) -> dict[str, Any]:
     """A 5-s lockstep run's message mix (clock, state, command, reference, disturbance per step)."""
-    from rosbags.rosbag2 import Reader
-
-    from .recording import BagRecorder
-    from .recording.synthetic import clock, float_array, joint_state, phase
-    from .scoring import load_run, score_run
-
-    names = ["joint1", "joint2", "joint3"]
-    messages = [("/uarm/controller/phase", phase(1))]
-    for k in range(steps + 1):
-        stamp = k * 1_000_000
-        messages += [("/clock", clock(stamp)),
-                     ("/joint_states", joint_state(stamp, names, [k * 1e-4, 0.35, 0.0], [0.1, 0.0, 0.0],
-                                                   [0.1, 0.0, 0.0])),
-                     ("/effort_controller/commands", float_array([0.1, 0.0, 0.2])),
-                     ("/uarm/controller/reference", joint_state(stamp, ["joint2"], [0.35], [0.0])),
-                     ("/uarm/disturbance", float_array([0.2, 0.0, 0.0], f"stamp_ns={stamp}"))]
+    messages = lockstep_mix(steps + 1)
     result: dict[str, Any] = {"messages_per_run": len(messages)}
     for storage in ("sqlite3", "mcap"):
         writes, reads, scores = [], [], []
@@ -383,7 +332,7 @@ def section_bags(workdir: Path, repeats: int, steps: int = 5000) -> dict[str, An
 
 # -- main -------------------------------------------------------------------------------------------
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m uarm_control.bench", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="benchmarks/bench.py", description=__doc__.split("\n")[0])
     p.add_argument("--sections", nargs="+", default=list(SECTIONS), choices=SECTIONS)
     p.add_argument("--repeats", type=int, default=3, help="runs per figure (medians are reported)")
     p.add_argument("--realtime-seconds", type=float, default=20.0)
@@ -393,7 +342,6 @@ def main(argv: list[str] | None = None) -> int:
     repeats = 1 if args.quick else args.repeats
     rt_seconds = 5.0 if args.quick else args.realtime_seconds
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    from .runs.domain import private_domain
 
     result: dict[str, Any] = {"machine": machine(), "repeats": repeats,
                               "date": time.strftime("%Y-%m-%d %H:%M:%S %Z")}
@@ -419,8 +367,6 @@ def main(argv: list[str] | None = None) -> int:
     text = json.dumps(result, indent=2)
     print(text)
     if args.json:
-        from .atomic import atomic_path
-
         with atomic_path(args.json) as tmp:
             tmp.write_text(text + "\n")
     return 0

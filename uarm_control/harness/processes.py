@@ -15,7 +15,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Callable
+from typing import IO, Callable, Sequence
 
 import rclpy.executors
 from rclpy.context import Context
@@ -23,11 +23,26 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8
 
-from ..nodes.common import JOINT_STATES, LATCHED_QOS, LATEST_QOS, PHASE, ns_from_stamp
-from .config import config_dir
+from ..contract import (
+    COMPUTED_TORQUE,
+    CONTROLLER_NODE,
+    DISTURBANCE_NODE,
+    EXECUTABLES,
+    JOINT_STATES,
+    PHASE,
+    PLANT_NODE,
+    REALTIME,
+    RECORDER_NODE,
+    Phase,
+)
+from ..nodes.common import LATCHED_QOS, LATEST_QOS, ns_from_stamp
+from .config import NODE_FILES, config_dir
+
+__all__ = ["executable", "stop_process", "NodeProcesses", "run_in_processes"]
 
 
-def _executable(name: str) -> str:
+def executable(name: str) -> str:
+    """Path of the console script ``name`` installed beside this Python."""
     path = Path(sys.executable).parent / name
     if not path.exists():
         raise FileNotFoundError(f"console script {name} is not installed next to {sys.executable}")
@@ -45,6 +60,59 @@ def stop_process(process: subprocess.Popen, timeout: float = 20.0) -> int:
         process.kill()
         process.wait()
     return process.returncode
+
+
+class NodeProcesses:
+    """Node executables started as processes on one ROS domain, stopped together.
+
+    ``with NodeProcesses(domain_id, logs=DIR) as nodes: nodes.start("plant_sim", "-p", "mode:=realtime")``
+    — each process's output goes to ``DIR/<name>.log`` (or nowhere without ``logs``); on exit every
+    process still running gets SIGINT in the reverse order of starting, and the log files are closed.
+    """
+
+    def __init__(self, domain_id: int, *, logs: Path | None = None, stop_timeout: float = 20.0) -> None:
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        self.logs = Path(logs) if logs is not None else None
+        self.stop_timeout = stop_timeout
+        self.processes: dict[str, subprocess.Popen] = {}
+        self._files: list[IO[str]] = []
+        self.exit_codes: dict[str, int] = {}
+
+    def start(self, name: str, *ros_args: str) -> subprocess.Popen:
+        """Start console script ``name`` with ``--ros-args ros_args``."""
+        output: IO[str] | int = subprocess.DEVNULL
+        if self.logs is not None:
+            self.logs.mkdir(parents=True, exist_ok=True)
+            output = open(self.logs / f"{name}.log", "w")
+            self._files.append(output)
+        process = subprocess.Popen([executable(name), "--ros-args", *ros_args], env=self.env,
+                                   stdout=output, stderr=subprocess.STDOUT)
+        self.processes[name] = process
+        return process
+
+    def check_alive(self, what: str) -> None:
+        """``RuntimeError`` naming the process that exited while waiting for ``what``."""
+        for name, process in self.processes.items():
+            if process.poll() is not None:
+                where = f"; see {self.logs / (name + '.log')}" if self.logs is not None else ""
+                raise RuntimeError(f"{name} exited with {process.returncode} while waiting for {what}{where}")
+
+    def stop(self, order: Sequence[str] | None = None) -> dict[str, int]:
+        """Stop every process (``order`` first, then the rest newest first); returns the exit codes."""
+        names = list(order or []) + [n for n in reversed(list(self.processes)) if n not in (order or [])]
+        for name in names:
+            if name in self.processes and name not in self.exit_codes:
+                self.exit_codes[name] = stop_process(self.processes[name], self.stop_timeout)
+        for file in self._files:
+            file.close()
+        self._files.clear()
+        return dict(self.exit_codes)
+
+    def __enter__(self) -> "NodeProcesses":
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.stop()
 
 
 class _Monitor(Node):
@@ -70,16 +138,8 @@ def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path,
     ``config`` is the folder of the params files (default: the shipped ``config/``).
     """
     config = Path(config) if config is not None else config_dir()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     logs = bag.parent / f"{bag.name}.logs"
-    logs.mkdir(parents=True, exist_ok=True)
-    processes: dict[str, subprocess.Popen] = {}
-
-    def start(name: str, *args: str) -> None:
-        log = open(logs / f"{name}.log", "w")
-        processes[name] = subprocess.Popen([_executable(name), "--ros-args", *args], env=env,
-                                           stdout=log, stderr=subprocess.STDOUT)
-
+    nodes = NodeProcesses(domain_id, logs=logs)
     context = Context()
     context.init(domain_id=domain_id)
     monitor = _Monitor(context)
@@ -91,48 +151,45 @@ def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path,
 
     def wait(what: str, predicate: Callable[[], bool]) -> None:
         while not predicate():
-            for name, process in processes.items():
-                if process.poll() is not None:
-                    raise RuntimeError(f"{name} exited with {process.returncode} while waiting for {what}; "
-                                       f"see {logs / (name + '.log')}")
+            nodes.check_alive(what)
             if time.monotonic() > deadline:
                 raise RuntimeError(f"timed out waiting for {what}; logs in {logs}")
             executor.spin_once(timeout_sec=0.05)
 
+    def params_file(node: str) -> list[str]:
+        return ["--params-file", str(config / NODE_FILES[node])]
+
     wall0 = time.monotonic()
     try:
-        start("recorder", "-p", f"output:={bag}", "-p", f"storage:={storage}", "-p", f"controller:={law}",
-              "-p", f"disturbance:={profile}")
-        wait("the recorder", lambda: "uarm_recorder" in monitor.get_node_names())
-        start("plant_sim", "--params-file", str(config / "plant.yaml"), "-p", "mode:=realtime")
+        nodes.start(EXECUTABLES[RECORDER_NODE], "-p", f"output:={bag}", "-p", f"storage:={storage}",
+                    "-p", f"controller:={law}", "-p", f"disturbance:={profile}")
+        wait("the recorder", lambda: RECORDER_NODE in monitor.get_node_names())
+        nodes.start(EXECUTABLES[PLANT_NODE], *params_file(PLANT_NODE), "-p", f"mode:={REALTIME}")
         wait("the plant and the recorder's subscription",
              lambda: monitor.states > 10 and monitor.count_subscribers(JOINT_STATES) >= 2)
-        start("disturbance", "--params-file", str(config / "disturbance.yaml"), "-p", f"profile:={profile}",
-              "-p", "time_origin:=experiment")
-        wait("the disturbance node", lambda: "uarm_disturbance" in monitor.get_node_names())
+        nodes.start(EXECUTABLES[DISTURBANCE_NODE], *params_file(DISTURBANCE_NODE), "-p", f"profile:={profile}",
+                    "-p", "time_origin:=experiment")
+        wait("the disturbance node", lambda: DISTURBANCE_NODE in monitor.get_node_names())
         # the controller starts the experiment once the recorder and the disturbance node (which
         # times the disturbance from the first reference) listen to its reference
-        controller_args = ["--params-file", str(config / "controller.yaml"), "-p", f"law:={law}",
-                           "-p", "start_after_subscribers:=2"]
-        if law != "ct":
+        controller_args = [*params_file(CONTROLLER_NODE), "-p", f"law:={law}", "-p", "start_after_subscribers:=2"]
+        if law != COMPUTED_TORQUE:
             controller_args += ["-p", f"design_file:={design_file}"]
-        start("controller", *controller_args)
-        wait("phase 1", lambda: 1 in monitor.phases)
+        nodes.start(EXECUTABLES[CONTROLLER_NODE], *controller_args)
+        wait("phase 1", lambda: Phase.PHASE1 in monitor.phases)
         start_stamp = monitor.last_stamp
 
         def done() -> bool:
             if on_progress is not None and monitor.last_stamp is not None and start_stamp is not None:
                 on_progress((monitor.last_stamp - start_stamp) * 1e-9)
-            if 255 in monitor.phases:
+            if Phase.FAULT in monitor.phases:
                 raise RuntimeError(f"{law}/{profile}: the controller faulted; see {logs / 'controller.log'}")
-            return 3 in monitor.phases
+            return Phase.DONE in monitor.phases
         wait("phase 3 (done)", done)
         plant_time = (monitor.last_stamp - start_stamp) * 1e-9
     finally:
-        codes = {}
-        for name in ("controller", "disturbance", "plant_sim", "recorder"):
-            if name in processes:
-                codes[name] = stop_process(processes[name])
+        # the recorder last: it drains its queue and closes the bag
+        codes = nodes.stop([EXECUTABLES[n] for n in (CONTROLLER_NODE, DISTURBANCE_NODE, PLANT_NODE, RECORDER_NODE)])
         monitor.destroy_node()
         executor.shutdown()
         context.try_shutdown()
@@ -141,4 +198,3 @@ def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path,
         raise RuntimeError(f"{law}/{profile}: processes exited with {bad}; logs in {logs}")
     return {"mode": "realtime, separate processes", "plant_time_s": plant_time, "steps": None,
             "wall_time_in_processes_s": round(time.monotonic() - wall0, 3), "logs": str(logs)}
-

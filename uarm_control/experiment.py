@@ -1,0 +1,139 @@
+"""The ROS-free experiment: the rig, the law and the disturbance built from the same parameters
+the nodes read, run in the loop the three nodes run in lockstep.
+
+The loop: state k → controller (and disturbance) → one plant period. Brake requests go straight
+to the simulator and are confirmed at the first state in which the brake has acted, exactly as the
+plant's services answer. A ROS lockstep run of the same parameters gives the same states bit for
+bit (``test/test_experiment_nodes.py``); this is the physical limit of the design (what the nodes
+compute, minus messaging) and what the benchmarks compare against.
+
+:class:`ExperimentParameters` holds the three nodes' parameters (each node's defaults, overlaid
+with what is given); :func:`build_experiment` makes the rig, law and disturbance from them;
+:func:`run_apa` runs them. The shipped params files are read by the harness
+(:func:`uarm_control.harness.config.experiment_parameters`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .contract import UARM2, Phase, parameter_defaults
+from .laws.apa import ApaExperiment
+from .laws.disturbances import GatedDisturbance
+from .laws.parameters import CONTROLLER_PARAMETERS, DISTURBANCE_PARAMETERS, apa_experiment_from, gated_disturbance_from
+from .models.base import FloatArray
+from .sim.parameters import MODEL_PARAMETER, plant_parameter_defaults, rig_from
+from .sim.rig import RigSimulator
+
+__all__ = ["ExperimentParameters", "Experiment", "ExperimentRun", "build_experiment", "run_apa", "run_without_ros"]
+
+
+@dataclass(frozen=True)
+class ExperimentParameters:
+    """The parameters of the plant, controller and disturbance nodes of one run.
+
+    Each mapping overrides that node's defaults (the values its ``ParameterSpec`` list declares);
+    :meth:`complete` gives every parameter's value, as the node would see it.
+    """
+
+    plant: Mapping[str, Any] = field(default_factory=dict)
+    controller: Mapping[str, Any] = field(default_factory=dict)
+    disturbance: Mapping[str, Any] = field(default_factory=dict)
+
+    def complete(self) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+        """``(plant, controller, disturbance)`` with every parameter (defaults where not given)."""
+        model = self.plant.get(MODEL_PARAMETER.name, UARM2)
+        return ({**plant_parameter_defaults(model), **self.plant},
+                {**parameter_defaults(CONTROLLER_PARAMETERS), **self.controller},
+                {**parameter_defaults(DISTURBANCE_PARAMETERS), **self.disturbance})
+
+
+@dataclass
+class Experiment:
+    """The three parts of one run, ready to step."""
+
+    sim: RigSimulator
+    controller: ApaExperiment
+    disturbance: GatedDisturbance
+
+
+def build_experiment(parameters: ExperimentParameters) -> Experiment:
+    """The rig, the APA experiment and the gated disturbance of ``parameters`` (no ROS).
+
+    Raises
+    ------
+    ValueError, DesignFileError
+        A parameter that makes no experiment.
+    """
+    plant, controller, disturbance = parameters.complete()
+    sim = rig_from(plant)
+    return Experiment(sim, apa_experiment_from(controller), gated_disturbance_from(disturbance, sim.joint_names))
+
+
+def run_without_ros(parameters: ExperimentParameters, duration: float | None = None) -> "ExperimentRun":
+    """:func:`build_experiment` then :func:`run_apa`: the run the nodes make in lockstep, without ROS."""
+    parts = build_experiment(parameters)
+    return run_apa(parts.sim, parts.controller, parts.disturbance, duration)
+
+
+@dataclass
+class ExperimentRun:
+    """Time series of one run, one row per plant state (what the bags of a ROS run hold)."""
+
+    time: FloatArray
+    position: FloatArray
+    velocity: FloatArray
+    effort: FloatArray
+    disturbance: FloatArray
+    phase: np.ndarray
+    reference: FloatArray
+    """Desired positions (rad), NaN for joints not controlled at that state."""
+    brake_log: list[tuple[float, str, bool]] = field(default_factory=list)
+
+    @property
+    def final_error_deg(self) -> FloatArray:
+        return np.degrees(self.final_targets - self.position[-1])
+
+    final_targets: FloatArray = field(default_factory=lambda: np.zeros(3))
+
+
+def run_apa(sim: RigSimulator, experiment: ApaExperiment,
+            disturbance: Callable[[float], FloatArray] | None = None,
+            duration: float | None = None) -> ExperimentRun:
+    """Run ``experiment`` on ``sim`` from its current state for ``duration`` s of plant time
+    (default: the schedule's ``final_time``); ``disturbance(t)`` gives the torque per joint."""
+    duration = experiment.schedule.final_time if duration is None else duration
+    steps = round(duration / sim.period)
+    n = sim.n
+    rows = steps + 1
+    run = ExperimentRun(np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n)), np.zeros((rows, n)),
+                        np.zeros((rows, n)), np.zeros(rows, dtype=int), np.full((rows, n), np.nan),
+                        final_targets=np.array(experiment.targets))
+    pending: dict[str, bool] = {}
+    names = list(sim.joint_names)
+    m = sim.measurement()
+    for k in range(rows):
+        for joint, engage in list(pending.items()):
+            if sim.brake_state(names.index(joint)) == engage:
+                experiment.confirm(joint, True, f"{joint} brake {'engaged' if engage else 'released'}")
+                del pending[joint]
+        out = experiment.step(m.time, m.position, m.velocity)
+        if out is None:
+            raise RuntimeError(f"brake confirmation missing at t={m.time:.4f} s: the plant's brake delay "
+                               f"exceeds brake_settle_time ({experiment.schedule.brake_settle_time} s)")
+        for request in out.brake_requests:
+            pending[request.joint] = request.engage
+            sim.request_brake(names.index(request.joint), request.engage)
+            run.brake_log.append((m.time, request.joint, request.engage))
+        tau_d = np.zeros(n) if disturbance is None else np.asarray(disturbance(m.time), float)
+        run.time[k], run.position[k], run.velocity[k], run.effort[k] = m.time, m.position, m.velocity, m.effort
+        run.disturbance[k], run.phase[k] = tau_d, int(out.phase)
+        for joint, value in zip(out.reference_joints, out.reference_position):
+            run.reference[k, names.index(joint)] = value
+        if k < rows - 1:
+            m = sim.step(out.torque, tau_d)
+        if out.phase == Phase.FAULT:
+            raise RuntimeError(f"the experiment faulted at t={m.time:.4f} s: {experiment.fault_reason}")
+    return run

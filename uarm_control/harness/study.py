@@ -1,0 +1,293 @@
+"""Seed 000's comparative study: design, run every law × disturbance through the nodes, record,
+score, and write ``results.json``, ``report.md`` and the figures.
+
+Each run is a :class:`StudyRun` (picklable), run by :func:`run_one` in this process or in a
+worker process with a ROS domain of its own; :func:`run_study` does the whole study. The
+``study`` command (``cli/study.py``) parses the options and prints.
+"""
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import platform
+import shutil
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from itertools import product
+from pathlib import Path
+from typing import Any, Callable
+
+from .. import seed000
+from ..atomic import atomic_path
+from ..contract import COMPUTED_TORQUE, DISTURBANCE_PROFILES, H2HINF, HINF, LAWS, MU
+from ..scoring import format_tables, load_run, score_run
+from ..scoring.bagdata import experiment_window
+from ..scoring.metrics import RunScore
+from ..scoring.plots import plot_comparison, plot_run
+from ..synthesis.design_file import design_to_dict, write_design_file
+from ..synthesis.pipeline import DesignOptions, design_all
+from .config import experiment_parameters
+from .domain import private_domain
+from .inprocess import RunSpec, recorder_factory, run_experiment
+from .processes import run_in_processes
+
+__all__ = ["MARKER", "StudyOptions", "StudyRun", "StudyResult", "prepare_output", "run_design", "table5",
+           "run_one", "run_all", "run_study"]
+
+#: The file that marks a folder as a previous study's output (which a new study may replace).
+MARKER = "results.json"
+
+
+@dataclass(frozen=True)
+class StudyOptions:
+    """What to run and how (the ``study`` command's options)."""
+
+    output: Path = Path("results")
+    overwrite: bool = False
+    design_file: str | None = None
+    laws: tuple[str, ...] = LAWS
+    disturbances: tuple[str, ...] = DISTURBANCE_PROFILES
+    storage: str = "sqlite3"
+    realtime: bool = False
+    config: Path | None = None
+    figures: bool = True
+    jobs: int = 1
+    command: str = "study"
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """One law × disturbance of the study (picklable: it may run in a worker process)."""
+
+    law: str
+    profile: str
+    design_file: str
+    bag: str
+    storage: str
+    realtime: bool
+    config: str | None
+    figures: bool
+
+    @property
+    def label(self) -> str:
+        return f"{self.law}/{self.profile}"
+
+
+@dataclass
+class StudyResult:
+    """What a study wrote and measured."""
+
+    runs: list[dict[str, Any]]
+    scores: list[RunScore]
+    table5_text: str
+    tables_text: str
+    summary: str
+    figures: list[Path] = field(default_factory=list)
+
+
+def prepare_output(path: Path, overwrite: bool) -> Path:
+    """Create the output folder; a previous study's output is replaced, anything else refused
+    (``FileExistsError``)."""
+    if path.exists() and any(path.iterdir()):
+        if not (overwrite or (path / MARKER).exists()):
+            raise FileExistsError(f"{path} exists and is not a previous study's output "
+                                  f"(no {MARKER}); choose another --output or pass --overwrite")
+        shutil.rmtree(path)
+    (path / "bags").mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def run_design(out: Path, design_file: str | None, log: Callable[[str], None]) -> tuple[Path, float]:
+    """The design file to use (synthesized now unless given) and the time it took (s)."""
+    if design_file:
+        src = Path(design_file)
+        if not src.is_file():
+            raise FileNotFoundError(f"design file {src} does not exist")
+        return src, 0.0
+    t0 = time.perf_counter()
+    opts = DesignOptions()
+    designs = design_all(opts, log=lambda msg: None)
+    path = out / "design.json"
+    write_design_file(path, design_to_dict(designs, opts, total_seconds=time.perf_counter() - t0))
+    elapsed = time.perf_counter() - t0
+    log(f"design: all phases and methods in {elapsed:.1f} s -> {path}")
+    return path, elapsed
+
+
+def _pair(ours: float | None, seed: float) -> str:
+    return f"{'–' if ours is None else f'{ours:.3f}'} ({seed:g})"
+
+
+def table5(design: dict) -> tuple[str, dict[str, Any]]:
+    """Seed 000's Table 5 (γ per method and phase, μ per D-K iteration) from a design file's content,
+    as markdown (ours, the seed's in brackets) and as data."""
+    rows, data = [], {}
+    for phase in (1, 2):
+        methods = design["phases"][str(phase)]["methods"]
+        seed = seed000.TABLE_5[phase]
+        entry: dict[str, Any] = {}
+        if HINF in methods:
+            entry["hinf_gamma_opt"] = methods[HINF]["details"].get("gamma_opt", methods[HINF]["gamma"])
+            entry["hinf_gamma"] = methods[HINF]["gamma"]
+        if H2HINF in methods:
+            entry["h2hinf_gamma"] = methods[H2HINF]["gamma"]
+        if MU in methods:
+            entry["mu_gammas"] = list(methods[MU]["details"].get("gammas", []))
+            entry["mu_peaks"] = list(methods[MU].get("mu_peaks", []))
+        data[str(phase)] = entry
+        mu = entry.get("mu_gammas", [])
+        cells = [f"APA, phase {phase}",
+                 _pair(entry.get("hinf_gamma_opt"), seed[HINF]),
+                 _pair(entry.get("h2hinf_gamma"), seed[H2HINF]),
+                 _pair(mu[0] if mu else None, seed[MU][0]),
+                 _pair(mu[1] if len(mu) > 1 else None, seed[MU][1]),
+                 ", ".join(f"{g:.3f}" for g in mu[2:]) or "–"]
+        rows.append("| " + " | ".join(cells) + " |")
+    header = ("Table 5 — γ of the H∞, H2/H∞ and μ controllers: ours (seed)\n\n"
+              "| configuration | H∞ γ_opt | H2/H∞ γ | μ iteration 1 | μ iteration 2 | later μ iterations |\n"
+              "|---|---|---|---|---|---|")
+    return header + "\n" + "\n".join(rows), data
+
+
+def _write_text(path: Path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def _run_lockstep(run: StudyRun, bag: Path, domain: int, progress: Callable[[float], None] | None) -> dict:
+    config = Path(run.config) if run.config else None
+    spec = RunSpec(experiment_parameters(run.law, run.profile, run.design_file, config))
+    recorder = recorder_factory(bag, storage=run.storage, controller=run.law, disturbance=run.profile)
+    outcome = run_experiment(spec, domain_id=domain, extra_nodes=[recorder], on_progress=progress, quiet=True)
+    return {"mode": "lockstep, in process", "plant_time_s": outcome.plant_time, "steps": outcome.steps,
+            "final_positions_deg": [round(math.degrees(x), 4) for x in outcome.final_positions]}
+
+
+def run_one(run: StudyRun, domain: int | None = None,
+            progress: Callable[[float], None] | None = None) -> tuple[dict[str, Any], RunScore]:
+    """Run, record, score and plot one experiment; returns ``(run record, RunScore)``.
+
+    Without ``domain`` the run claims a free ROS domain of its own (parallel workers).
+    """
+    if domain is None:
+        with private_domain() as claimed:
+            return run_one(run, claimed, progress)
+    bag = Path(run.bag)
+    t0 = time.perf_counter()
+    if run.realtime:
+        outcome = run_in_processes(run.law, run.profile, run.design_file, bag, domain_id=domain,
+                                   storage=run.storage, config=Path(run.config) if run.config else None,
+                                   on_progress=progress)
+    else:
+        outcome = _run_lockstep(run, bag, domain, progress)
+    record = {"law": run.law, "disturbance": run.profile, "bag": str(bag),
+              "wall_time_s": round(time.perf_counter() - t0, 3), **outcome}
+    t1 = time.perf_counter()
+    # scored over the experiment (first reference .. phase 3): identical to the whole bag for a
+    # lockstep run, without the idle time around a realtime one
+    data = experiment_window(load_run(bag, need_phase=True))
+    score = score_run(data)
+    record["scoring_time_s"] = round(time.perf_counter() - t1, 3)
+    if run.figures:
+        figure = bag.parent.parent / "figures" / f"{run.law}_{run.profile}.png"
+        figure.parent.mkdir(exist_ok=True)
+        plot_run(data, figure, score)
+        record["figure"] = str(figure)
+    return record, score
+
+
+def run_all(options: StudyOptions, design: Callable[[], Path],
+            on_progress: Callable[[str, float], None] | None = None,
+            on_done: Callable[[dict[str, Any]], None] | None = None) -> tuple[list[dict[str, Any]], list[RunScore]]:
+    """Run every law × disturbance, ``options.jobs`` at a time; returns the run records and scores
+    in (law, disturbance) order.
+
+    ``design()`` returns the design file; with parallel jobs the ``ct`` runs, which need none,
+    start while it is being computed. ``on_progress(label, fraction)`` reports the progress of a
+    run in this process (plant time over the experiment's ``final_time``), ``on_done(record)``
+    each finished run.
+    """
+    combos = list(product(options.laws, options.disturbances))
+    final_time = float(experiment_parameters(COMPUTED_TORQUE, DISTURBANCE_PROFILES[0], "", options.config)
+                       .complete()[1]["final_time"])
+    results: dict[int, tuple[dict[str, Any], RunScore]] = {}
+
+    def study_run(index: int, design_file: Path | str) -> StudyRun:
+        law, profile = combos[index]
+        return StudyRun(law, profile, str(design_file), str(options.output / "bags" / f"{law}_{profile}"),
+                        options.storage, options.realtime, str(options.config) if options.config else None,
+                        options.figures)
+
+    def done(index: int, result: tuple[dict[str, Any], RunScore]) -> None:
+        results[index] = result
+        if on_done is not None:
+            on_done(result[0])
+
+    if options.jobs <= 1:
+        design_file = design()
+        with private_domain() as domain:
+            for index in range(len(combos)):
+                run = study_run(index, design_file)
+                report = None if on_progress is None else (
+                    lambda t, label=run.label: on_progress(label, t / final_time))
+                done(index, run_one(run, domain, report))
+    else:
+        with ProcessPoolExecutor(max_workers=options.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(run_one, study_run(i, "")): i
+                       for i, (law, _) in enumerate(combos) if law == COMPUTED_TORQUE}
+            design_file = design()  # meanwhile the ct runs go on in the workers
+            futures.update({pool.submit(run_one, study_run(i, design_file)): i
+                            for i, (law, _) in enumerate(combos) if law != COMPUTED_TORQUE})
+            for future in as_completed(futures):
+                done(futures[future], future.result())
+    ordered = [results[i] for i in range(len(combos))]
+    return [r for r, _ in ordered], [s for _, s in ordered]
+
+
+def run_study(options: StudyOptions, log: Callable[[str], None],
+              on_progress: Callable[[str, float], None] | None = None,
+              on_done: Callable[[dict[str, Any]], None] | None = None) -> StudyResult:
+    """The whole study into ``options.output`` (prepared by :func:`prepare_output` first)."""
+    wall0 = time.perf_counter()
+    out = options.output
+    designed: dict[str, Any] = {}
+
+    def design() -> Path:
+        designed["file"], designed["time"] = run_design(out, options.design_file, log)
+        return designed["file"]
+
+    t_runs = time.perf_counter()
+    runs, scores = run_all(options, design, on_progress, on_done)
+    runs_time = time.perf_counter() - t_runs
+    design_file, design_time = designed["file"], designed["time"]
+    t5_text, t5_data = table5(json.loads(Path(design_file).read_text()))
+    tables = format_tables(scores, paper=True)
+    scoring_time = sum(r["scoring_time_s"] for r in runs)
+    figures = [Path(r["figure"]) for r in runs if "figure" in r]
+    if options.figures:
+        figures.append(plot_comparison(scores, out / "figures" / "comparison.png", paper=True))
+    total = time.perf_counter() - wall0
+    simulated = sum(r["plant_time_s"] for r in runs)
+    summary = (f"design {design_time:.1f} s; {len(runs)} runs ({simulated:.1f} s of plant time, recorded, "
+               f"scored, plotted) {options.jobs} at a time: {runs_time:.1f} s wall including the design; "
+               f"study total {total:.1f} s")
+    results = {
+        "study": {"command": options.command,
+                  "mode": "realtime, separate processes" if options.realtime else "lockstep, in process",
+                  "laws": list(options.laws), "disturbances": list(options.disturbances), "storage": options.storage,
+                  "wall_time_s": round(total, 3), "design_time_s": round(design_time, 3),
+                  "runs_time_s": round(runs_time, 3), "scoring_time_s": round(scoring_time, 3), "jobs": options.jobs,
+                  "machine": {"python": platform.python_version(), "platform": platform.platform(),
+                              "processor": platform.processor() or platform.machine()}},
+        "design": {"file": str(design_file), "table5": t5_data},
+        "runs": runs,
+        "scores": [s.record() for s in scores],
+    }
+    _write_text(out / MARKER, json.dumps(results, indent=2) + "\n")
+    report = ["# Comparative study (seed 000)", "", summary, "", t5_text, "", tables]
+    if figures:
+        report += ["", "## Figures", ""] + [f"![{f.stem}](figures/{f.name})" for f in figures]
+    _write_text(out / "report.md", "\n".join(report) + "\n")
+    return StudyResult(runs, scores, t5_text, tables, summary, figures)

@@ -1,0 +1,92 @@
+"""The robust part of the law: the discrete controller run each period, and loading a law.
+
+The robust controllers are designed on the generalized plant whose error dynamics read
+``ë = −K_p e − K_v ė + u`` with measurement ``y = e`` (``synthesis.generalized_plant``), while
+computed torque closes ``ë = −K_p e − K_v ė − v`` (eq. 5 with the robust term ``v``). So the
+term added to eq. 5 is ``v = −u``, ``u = K(y)`` (docs/assumptions.md, C4):
+:func:`robust_correction` is the one place that says so.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+from .. import seed000
+from ..contract import COMPUTED_TORQUE, LAWS
+from ..models.base import FloatArray
+from ..synthesis.design_file import DiscreteControllerRunner, load_discrete_controller, read_design_file
+from .computed_torque import PdGains
+
+__all__ = ["RobustController", "LawSetup", "robust_correction", "default_gains", "load_law"]
+
+#: The two control phases of configuration APA.
+PHASES = (1, 2)
+
+
+class RobustController(Protocol):
+    """A discrete linear controller ``u_k = K(y_k)`` run once per control period."""
+
+    def reset(self) -> None:
+        """Zero the controller state."""
+
+    def update(self, y: FloatArray) -> FloatArray:
+        """Output ``u_k`` for measurement ``y_k`` and advance the state one period."""
+
+
+def robust_correction(controller: RobustController, error: Sequence[float]) -> list[float]:
+    """The computed-torque robust term ``v_k = −u_k``, ``u_k = K(e_k)`` (advances the controller)."""
+    return [-float(u) for u in controller.update(error)]
+
+
+@dataclass(frozen=True)
+class LawSetup:
+    """What a law needs at run time: the gains of each phase and its robust controllers."""
+
+    gains: dict[int, PdGains]
+    """``{1: PdGains (joint 2), 2: PdGains (joints 1, 3)}``."""
+    robust: dict[int, RobustController | None]
+    """``{1: K1, 2: K2}``; ``None`` for computed torque alone."""
+
+
+def default_gains(kv_phase1: float | None = None) -> dict[int, PdGains]:
+    """Table 2 of seed 000 with the phase-1 Kv read as :data:`~uarm_control.seed000.PHASE1_KV_READING`
+    (``kv_phase1`` overrides it; ``None`` or NaN keep it)."""
+    kv1 = seed000.PHASE1_KV_READING if kv_phase1 is None or math.isnan(kv_phase1) else float(kv_phase1)
+    kv = {1: (kv1,), 2: seed000.TABLE_2_KV[2]}
+    return {phase: PdGains.of(seed000.TABLE_2_KP[phase], kv[phase]) for phase in PHASES}
+
+
+def load_law(law: str, design_file: str, period: float, kv_phase1: float | None = None) -> LawSetup:
+    """Gains and robust controllers of ``law``.
+
+    The robust laws take the discrete controllers and the Kp, Kv they were designed for from
+    the design file, which must have been discretized at the control period. ``ct`` takes its
+    Kp, Kv from the design file too when one is given (the same gains as the robust laws),
+    else Table 2's defaults.
+
+    Raises
+    ------
+    ValueError
+        Unknown law, or a robust law without a design file.
+    DesignFileError
+        The design file is unreadable, lacks the law, or was discretized at another period.
+    """
+    if law not in LAWS:
+        raise ValueError(f"unknown law {law!r}; known laws: {', '.join(LAWS)}")
+    no_robust: dict[int, RobustController | None] = {phase: None for phase in PHASES}
+    if not design_file:
+        if law != COMPUTED_TORQUE:
+            raise ValueError(f"law {law!r} needs design_file (write one with 'design --json PATH')")
+        return LawSetup(default_gains(kv_phase1), no_robust)
+    if law == COMPUTED_TORQUE:
+        phases = read_design_file(design_file)["phases"]
+        gains = {ph: PdGains.of(phases[str(ph)]["parameters"]["Kp"], phases[str(ph)]["parameters"]["Kv"])
+                 for ph in PHASES}
+        return LawSetup(gains, no_robust)
+    gains, robust = {}, {}
+    for phase in PHASES:
+        controller = load_discrete_controller(design_file, phase, law, dt=period)
+        gains[phase] = PdGains.of(controller.Kp, controller.Kv)
+        robust[phase] = DiscreteControllerRunner(controller)
+    return LawSetup(gains, robust)

@@ -1,0 +1,94 @@
+"""The plant node's parameters, and the rig built from them (no ROS).
+
+``plant_sim`` declares :func:`plant_parameter_specs` and builds its rig with :func:`rig_from`;
+the ROS-free experiment does the same with the same values, so both run the same rig.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from ..contract import LOCKSTEP, MODELS, PLANT_MODES, UARM2, ParameterSpec, split_names
+from ..models import build_model, default_payload
+from .rig import DEFAULT_ENCODER_RESOLUTION, RigConfig, RigSimulator
+
+__all__ = ["MODEL_PARAMETER", "plant_parameter_specs", "plant_parameter_defaults", "rig_from"]
+
+#: Declared first: the other parameters' defaults depend on the model.
+MODEL_PARAMETER = ParameterSpec("model", UARM2, f"{', '.join(MODELS)} (seeds 000, 001, 004)")
+
+
+def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
+    """Parameters of ``uarm_plant`` after ``model`` (their defaults depend on the model)."""
+    model = build_model(model_name)
+    n = model.n
+    return [
+        ParameterSpec("joint_names", list(model.joint_names),
+                      "the model's joints in model order (read-only: a params file may list them as a check)"),
+        ParameterSpec("configuration", model.default_configuration,
+                      "one letter per joint: A motor on, P motor off (passive)"),
+        ParameterSpec("brakes_engaged", "", "joints braked at start, comma separated, e.g. 'joint3'"),
+        ParameterSpec("mode", LOCKSTEP, " or ".join(PLANT_MODES)),
+        ParameterSpec("rate_hz", 1000.0, "state publish / control rate (Hz)"),
+        ParameterSpec("initial_positions", [0.0] * n, "initial joint positions (rad), model order"),
+        ParameterSpec("ideal", False, "true turns off every non-ideality"),
+        ParameterSpec("substeps", model.recommended_substeps, "RK4 substeps per period"),
+        ParameterSpec("gravity", model.default_gravity,
+                      "gravitational acceleration in the plane of motion (m/s^2); 0 for the horizontal UArm II"),
+        ParameterSpec("payload_mass", default_payload(model_name),
+                      "unknown tip payload of the true plant (kg): the model mismatch"),
+        ParameterSpec("friction_viscous", [model.rig_friction[0]] * n,
+                      "viscous friction per joint (N m s/rad)"),
+        ParameterSpec("friction_coulomb", [model.rig_friction[1]] * n,
+                      "Coulomb friction per joint (N m)"),
+        ParameterSpec("friction_smoothing_velocity", RigConfig.friction_smoothing_velocity,
+                      "velocity scale of the tanh-smoothed Coulomb friction (rad/s)"),
+        ParameterSpec("torque_limit", [float(x) for x in model.default_torque_limit],
+                      "motor torque limit per joint (N m)"),
+        ParameterSpec("encoder_resolution", DEFAULT_ENCODER_RESOLUTION, "encoder quantum (rad)"),
+        ParameterSpec("velocity_cutoff_hz", RigConfig.velocity_cutoff_hz,
+                      "low-pass cutoff of the differenced-encoder velocity (Hz)"),
+        ParameterSpec("brake_engage_delay", RigConfig.brake_engage_delay, "brake engagement delay (s)"),
+        ParameterSpec("brake_release_delay", RigConfig.brake_release_delay, "brake release delay (s)"),
+        ParameterSpec("watchdog_timeout", 0.1, "realtime: zero torque if no command for this long (s)"),
+        ParameterSpec("republish_period", 0.1, "lockstep: re-publish the waiting state this often (wall s)"),
+        ParameterSpec("service_timeout", 5.0, "longest wait for a brake change before answering (wall s)"),
+        ParameterSpec("gil_switch_interval", 0.0001,
+                      "realtime: Python thread switch interval of the process (s), so the stepping thread "
+                      "gets the interpreter back quickly"),
+        ParameterSpec("wait_for_disturbance", True,
+                      "lockstep: once stamped disturbances arrive, wait for the answer to each step"),
+    ]
+
+
+def plant_parameter_defaults(model_name: str = UARM2) -> dict[str, Any]:
+    """``{name: default}`` of every plant parameter for ``model_name`` (``model`` included)."""
+    return {MODEL_PARAMETER.name: model_name,
+            **{spec.name: spec.default for spec in plant_parameter_specs(model_name)}}
+
+
+def rig_from(values: Mapping[str, Any]) -> RigSimulator:
+    """The rig of the plant parameters ``values`` (``model`` and every :func:`plant_parameter_specs` name).
+
+    Raises
+    ------
+    ValueError
+        A parameter that makes no rig (the message says which and why).
+    """
+    model_name = values[MODEL_PARAMETER.name]
+    expected_names = list(build_model(model_name).joint_names)
+    if list(values["joint_names"]) != expected_names:
+        raise ValueError(f"joint_names {values['joint_names']} do not match model {model_name!r}: {expected_names}")
+    if values["mode"] not in PLANT_MODES:
+        raise ValueError(f"mode must be one of {PLANT_MODES}, got {values['mode']!r}")
+    config = RigConfig(
+        model=model_name, rate_hz=float(values["rate_hz"]), substeps=int(values["substeps"]),
+        ideal=bool(values["ideal"]), gravity=float(values["gravity"]), payload_mass=float(values["payload_mass"]),
+        friction_viscous=tuple(values["friction_viscous"]), friction_coulomb=tuple(values["friction_coulomb"]),
+        friction_smoothing_velocity=float(values["friction_smoothing_velocity"]),
+        torque_limit=tuple(values["torque_limit"]), encoder_resolution=float(values["encoder_resolution"]),
+        velocity_cutoff_hz=float(values["velocity_cutoff_hz"]),
+        brake_engage_delay=float(values["brake_engage_delay"]),
+        brake_release_delay=float(values["brake_release_delay"]))
+    return RigSimulator(config, configuration=values["configuration"],
+                        brakes_engaged=split_names(values["brakes_engaged"]),
+                        initial_positions=values["initial_positions"])
