@@ -26,87 +26,17 @@ general form derived in ``docs/assumptions.md`` is used), ``Σ = B2 R2⁻¹ B2�
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.optimize as so
 
-from .lti import SS, is_stable, lft_lower, ss_balance
-from .riccati import RiccatiError, care, lyap, ric
+from ..lti import SS, is_stable, lft_lower, ss_balance
+from ..riccati import RiccatiError, care, lyap, ric
+from .problem import MixedProblem, MixedSynthesisError, mixed_plant_h2, mixed_plant_hinf
 
-__all__ = ["MixedProblem", "MixedResult", "bernstein_haddad", "mixed_plant_h2",
-           "mixed_plant_hinf", "auxiliary_cost", "lmi_mixed_h2hinf", "LmiMixedResult",
-           "MixedSynthesisError"]
-
-
-class MixedSynthesisError(RuntimeError):
-    """The coupled Riccati equations have no admissible solution at the requested γ."""
-
-
-@dataclass(frozen=True)
-class MixedProblem:
-    """Data of the mixed H2/H∞ problem.
-
-    Attributes
-    ----------
-    A, B1, B2, C2, D21 : ndarray
-        Plant (from the generalized plant: disturbance ``w``, control ``u``, measurement ``y``).
-    E1, E2 : ndarray
-        H2 output ``z2 = E1 x + E2 u`` (``E1ᵀ E2 = 0``, ``E2ᵀ E2 > 0``).
-    beta : float
-        H∞ output ``z∞ = E1 x + β E2 u`` (``R1∞ = R1``, ``R2∞ = β² R2``).
-    """
-
-    A: np.ndarray
-    B1: np.ndarray
-    B2: np.ndarray
-    C2: np.ndarray
-    D21: np.ndarray
-    E1: np.ndarray
-    E2: np.ndarray
-    beta: float
-
-    def __post_init__(self):
-        n = self.A.shape[0]
-        if self.E1.shape[1] != n:
-            raise ValueError(f"E1 must have {n} columns, has {self.E1.shape[1]}")
-        if self.E2.shape != (self.E1.shape[0], self.B2.shape[1]):
-            raise ValueError(f"E2 must be {self.E1.shape[0]}x{self.B2.shape[1]}, "
-                             f"is {self.E2.shape[0]}x{self.E2.shape[1]}")
-        if np.linalg.eigvalsh(self.E2.T @ self.E2).min() <= 0:
-            raise ValueError("R2 = E2' E2 must be positive definite")
-        V2 = self.D21 @ self.D21.T
-        if np.linalg.eigvalsh(V2).min() <= 0:
-            raise ValueError("V2 = D21 D21' must be positive definite")
-
-    @property
-    def n(self) -> int:
-        """Plant order."""
-        return self.A.shape[0]
-
-    def similarity(self, d: np.ndarray) -> "MixedProblem":
-        """Problem in coordinates ``x = diag(d) x_b``."""
-        T, Ti = np.diag(d), np.diag(1.0 / d)
-        return MixedProblem(Ti @ self.A @ T, Ti @ self.B1, Ti @ self.B2, self.C2 @ T,
-                            self.D21, self.E1 @ T, self.E2, self.beta)
-
-
-def mixed_plant_h2(pb: MixedProblem) -> SS:
-    """Generalized plant of the H2 channel ``w → z2 = E1 x + E2 u`` (inputs ``[w, u]``, outputs ``[z2, y]``)."""
-    nw, nu, nz = pb.B1.shape[1], pb.B2.shape[1], pb.E1.shape[0]
-    return SS(pb.A, np.hstack([pb.B1, pb.B2]), np.vstack([pb.E1, pb.C2]),
-              np.block([[np.zeros((nz, nw)), pb.E2], [pb.D21, np.zeros((pb.C2.shape[0], nu))]]))
-
-
-def mixed_plant_hinf(pb: MixedProblem) -> SS:
-    """Generalized plant of the H∞ channel ``w → z∞ = E1 x + β E2 u``."""
-    P = mixed_plant_h2(pb)
-    D = P.D.copy()
-    nz, nw = pb.E1.shape[0], pb.B1.shape[1]
-    D[:nz, nw:] = pb.beta * pb.E2
-    return SS(P.A, P.B, P.C, D)
+__all__ = ["MixedResult", "bernstein_haddad", "auxiliary_cost"]
 
 
 @dataclass
@@ -333,6 +263,13 @@ def bernstein_haddad(pb: MixedProblem, gamma: float, *, steps: int = 24,
                 raise MixedSynthesisError(
                     f"continuation stopped at gamma = {g_reached:.6g} (target {gamma:.6g}): "
                     f"{why}")
+    return _result(pb, pbb, d, lam, Q, P, Qh, gamma, nsteps, nfev, path,
+                   time.perf_counter() - t0)
+
+
+def _result(pb: MixedProblem, pbb: MixedProblem, d: np.ndarray, lam: float, Q, P, Qh,
+            gamma: float, nsteps: int, nfev: int, path: list, seconds: float) -> MixedResult:
+    """:class:`MixedResult` from the solutions in the balanced coordinates ``x = diag(d) x_b``."""
     S, Ak, Bk, Ck = _gains(pbb, lam, Q, P, Qh)
     F16, F17 = _residuals(pbb, lam, Q, P, Qh)
     # back to original coordinates: x = T x_b, X_orig = T X_b T' (covariances),
@@ -354,7 +291,7 @@ def bernstein_haddad(pb: MixedProblem, gamma: float, *, steps: int = 24,
                eq17=float(np.linalg.norm(F17) / (1 + np.linalg.norm(Qh) * np.linalg.norm(pbb.A))))
     return MixedResult(K=K, gamma=float(gamma), Q=Qo, P=Po, Qhat=Qho, Phat=Phato,
                        residuals=res, aux_cost=aux, steps=nsteps, newton_iterations=nfev,
-                       seconds=time.perf_counter() - t0, path=path)
+                       seconds=seconds, path=path)
 
 
 def _rel_res15(pb, lam, Q):
@@ -400,126 +337,3 @@ def auxiliary_cost(pb: MixedProblem, K: SS, gamma: float) -> float:
     Rt = cl2.C.T @ cl2.C
     Qt = ric(At.T, Rinf / gamma ** 2, Dt @ Dt.T).X
     return float(np.trace(Qt @ Rt))
-
-
-@dataclass
-class LmiMixedResult:
-    """Result of :func:`lmi_mixed_h2hinf`."""
-
-    K: SS
-    gamma: float
-    h2_bound: float
-    status: str
-    solver: str
-    seconds: float
-
-
-def lmi_mixed_h2hinf(pb: MixedProblem, gamma: float, *, solver: str = "CLARABEL",
-                     balance: bool = True, eps: float = 1e-7,
-                     dt: float | None = None,
-                     hinf_output: tuple[np.ndarray, np.ndarray] | None = None
-                     ) -> LmiMixedResult:
-    """Multi-objective H2/H∞ output feedback by LMIs (Scherer, Gahinet, Chilali 1997).
-
-    Common Lyapunov matrix and the linearising change of variables ``(X, Y, Â, B̂, Ĉ)`` with
-    ``D_k = 0`` (needed for a finite continuous H2 cost); minimise ``tr W`` subject to the H2
-    LMIs on ``w → z2 = E1x + E2u`` and the bounded-real LMI ``‖T_{z∞ w}‖∞ < γ``
-    (``z∞ = E1x + βE2u``).  With ``dt`` the problem data are discrete-time and the discrete
-    versions of the LMIs are used (``‖T‖₂²`` is then the discrete pulse-response energy).
-    The controller is recovered from ``M Nᵀ = I − X Y`` with ``N = I``.  ``hinf_output``
-    ``(C∞, D∞)`` replaces ``(E1, β E2)`` for the H∞ channel.
-    """
-    import cvxpy as cp
-    t0 = time.perf_counter()
-    if dt is not None:
-        # delta-operator form (Middleton & Goodwin): A_d = I + dt A_delta, B_d = dt B_delta.
-        # The z-domain LMIs lose ~log10(1/(dt |lambda|)) digits when A_d ~ I; in delta form
-        # they are as well conditioned as the continuous ones and tend to them as dt -> 0.
-        n0 = pb.n
-        pb = MixedProblem((pb.A - np.eye(n0)) / dt, pb.B1 / dt, pb.B2 / dt, pb.C2, pb.D21,
-                          pb.E1, pb.E2, pb.beta)
-    P2 = mixed_plant_h2(pb)
-    d = ss_balance(P2)[1] if balance else np.ones(pb.n)
-    p = pb.similarity(d)
-    n = p.n
-    A, B1, B2, C2, D21 = p.A, p.B1, p.B2, p.C2, p.D21
-    C1, D12 = p.E1, p.E2
-    if hinf_output is None:
-        Ci, Di = p.E1, p.beta * p.E2
-    else:
-        Ci, Di = np.asarray(hinf_output[0], float) @ np.diag(d), np.asarray(hinf_output[1],
-                                                                             float)
-    nw, nu, ny, nz = B1.shape[1], B2.shape[1], C2.shape[0], C1.shape[0]
-    X = cp.Variable((n, n), symmetric=True)
-    Y = cp.Variable((n, n), symmetric=True)
-    Ah = cp.Variable((n, n))
-    Bh = cp.Variable((n, ny))
-    Ch = cp.Variable((nu, n))
-    W = cp.Variable((nz, nz), symmetric=True)
-    I = np.eye(n)
-    # closed-loop products in the new variables (Scherer et al. 1997, with Dk = 0)
-    AA = cp.bmat([[A @ X + B2 @ Ch, A], [Ah, Y @ A + Bh @ C2]])
-    BB = cp.bmat([[B1], [Y @ B1 + Bh @ D21]])
-    XX = cp.bmat([[X, I], [I, Y]])
-    CC2 = cp.bmat([[C1 @ X + D12 @ Ch, C1]])
-    CCi = cp.bmat([[Ci @ X + Di @ Ch, Ci]])
-    g = gamma
-    sym = lambda M: (M + M.T) / 2
-    Z = np.zeros
-    cons = []
-    if dt is None:
-        cons.append(sym(cp.bmat([[AA + AA.T, BB], [BB.T, -np.eye(nw)]]))
-                    << -eps * np.eye(2 * n + nw))
-        cons.append(sym(cp.bmat([[XX, CC2.T], [CC2, W]])) >> eps * np.eye(2 * n + nz))
-        cons.append(sym(cp.bmat([[AA + AA.T, BB, CCi.T],
-                                 [BB.T, -g * np.eye(nw), Z((nw, nz))],
-                                 [CCi, Z((nz, nw)), -g * np.eye(nz)]]))
-                    << -eps * np.eye(2 * n + nw + nz))
-    else:
-        r = np.sqrt(dt)
-        # H2 (controllability form): [[AA + AA', BB, r AA], [BB', -I, 0], [r AA', 0, -XX]] < 0
-        cons.append(sym(cp.bmat([[AA + AA.T, BB, r * AA],
-                                 [BB.T, -np.eye(nw), Z((nw, 2 * n))],
-                                 [r * AA.T, Z((2 * n, nw)), -XX]]))
-                    << -eps * np.eye(4 * n + nw))
-        cons.append(sym(cp.bmat([[XX, CC2.T], [CC2, W]])) >> eps * np.eye(2 * n + nz))
-        # bounded real lemma in delta form (D of the channel is 0: D11 = 0, Dk = 0)
-        cons.append(sym(cp.bmat([[AA + AA.T, BB, CCi.T, r * AA.T],
-                                 [BB.T, -g * np.eye(nw), Z((nw, nz)), r * BB.T],
-                                 [CCi, Z((nz, nw)), -g * np.eye(nz), Z((nz, 2 * n))],
-                                 [r * AA, r * BB, Z((2 * n, nz)), -XX]]))
-                    << -eps * np.eye(4 * n + nw + nz))
-    prob = cp.Problem(cp.Minimize(cp.trace(W)), cons)
-    status = "not solved"
-    # bounded ladder of solver settings (the 10-decade spread of time constants makes the
-    # default interior-point run fail near gamma_opt; a little static regularisation helps)
-    for settings in ({}, {"static_regularization_constant": 1e-7, "max_iter": 400},
-                     {"static_regularization_constant": 1e-6, "max_iter": 400}):
-        try:
-            with warnings.catch_warnings():   # the status is checked and reported instead
-                warnings.simplefilter("ignore", UserWarning)
-                prob.solve(solver=solver, **settings)
-            status = prob.status
-        except cp.error.SolverError as exc:
-            status = f"solver error: {exc}"
-            continue
-        if status in ("optimal", "optimal_inaccurate"):
-            break
-    if status not in ("optimal", "optimal_inaccurate"):
-        raise MixedSynthesisError(f"LMI mixed H2/Hinf infeasible or failed: {status}")
-    Xv, Yv = X.value, Y.value
-    Ahv, Bhv, Chv = Ah.value, Bh.value, Ch.value
-    # M N' = I - X Y with N = I, M = I - X Y (nonsingular because [[X, I], [I, Y]] > 0)
-    Mm = I - Xv @ Yv
-    Mti = np.linalg.inv(Mm.T)
-    Ak = (Ahv - Yv @ A @ Xv - Bhv @ C2 @ Xv - Yv @ B2 @ Chv) @ Mti
-    Bk = Bhv
-    Ck = Chv @ Mti
-    T, Ti = np.diag(d), np.diag(1.0 / d)
-    Ak, Bk, Ck = T @ Ak @ Ti, T @ Bk, Ck @ Ti
-    if dt is not None:          # back from the delta form
-        Ak, Bk = np.eye(n) + dt * Ak, dt * Bk
-    K = SS(Ak, Bk, Ck, np.zeros((nu, ny)), dt)
-    return LmiMixedResult(K=K, gamma=float(gamma),
-                          h2_bound=float(np.sqrt(max(np.trace(W.value), 0))),
-                          status=status, solver=solver, seconds=time.perf_counter() - t0)
