@@ -32,7 +32,8 @@ import math
 import os
 import platform
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
+from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
@@ -103,7 +104,6 @@ def _versions() -> dict:
         except Exception:  # noqa: BLE001 - informative only
             out[mod] = None
     try:
-        from importlib.metadata import version
         out["uarm_control"] = version("uarm_control")
     except Exception:  # noqa: BLE001
         out["uarm_control"] = "source tree"
@@ -117,9 +117,45 @@ def _ssd(sys, dt=None) -> dict:
     return d
 
 
+def _method_entry(md, pdict: dict) -> dict:
+    """The design file's entry of one :class:`~uarm_control.synthesis.pipeline.MethodDesign`."""
+    m, sd = md.method, md.sampled
+    entry = dict(
+        method=m, phase=md.phase,
+        plant=pdict,
+        controller=_ssd(md.K),
+        discrete_controller=_ssd(md.Kd, md.Kd.dt),
+        gamma=md.exported_gamma,
+        hinf_norm=sd.hinf,
+        h2_norm=sd.h2,
+        continuous=dict(md.continuous.as_dict(), gamma=md.gamma),
+        sampled_data=dict(stable=sd.stable, spectral_radius=sd.spectral_radius,
+                          hinf_norm=sd.hinf, hinf_frequency=sd.hinf_frequency, h2_norm=sd.h2,
+                          plant="discrete_plant of this phase",
+                          h2_definition="sqrt(sum_{k>=1} ||g_k||_F^2 / dt), g_k the "
+                                        "closed-loop pulse response (strictly proper "
+                                        "part, ZOH-held unit white noise)"),
+        digital=md.digital.as_dict(), details=md.details.as_dict(),
+        synthesis_plant=md.synthesis_plant.as_dict(),
+        timing_s=md.seconds.as_dict(),
+        norm_definitions=dict(
+            hinf_norm="sup over frequency of the largest singular value of the "
+                      "closed loop w = [w1, w2] -> z = [z1, z2]",
+            h2_norm="H2 norm of the strictly proper part of the closed loop (the "
+                    "full H2 norm is infinite: W_e has a direct feedthrough)"))
+    if m == "mu":
+        if md.digital.route == "direct-discrete":
+            entry["mu_peaks"] = md.digital.direct.details.mu_peaks
+        else:
+            entry["mu_peaks"] = md.details.mu_peaks
+        entry["continuous"]["mu_peaks"] = md.details.mu_peaks
+    if m == "h2hinf":
+        entry["gamma_channel"] = md.details.gamma_channel
+    return entry
+
+
 def design_to_dict(designs: dict, opts, total_seconds: float | None = None) -> dict:
     """JSON-ready dictionary of :func:`~uarm_control.synthesis.pipeline.design_all` results."""
-    from dataclasses import asdict
     phases = {}
     timings = {}
     for ph, pd in designs.items():
@@ -142,42 +178,9 @@ def design_to_dict(designs: dict, opts, total_seconds: float | None = None) -> d
         methods = {}
         timings[str(ph)] = {}
         for m, md in pd.methods.items():
-            entry = dict(
-                method=m, phase=ph,
-                plant=pdict,
-                controller=_ssd(md.K),
-                discrete_controller=_ssd(md.Kd, md.Kd.dt),
-                gamma=md.gamma if md.digital["route"] != "direct-discrete"
-                else md.digital.get("direct", {}).get("gamma", md.gamma),
-                hinf_norm=md.sampled.hinf,
-                h2_norm=md.sampled.h2,
-                continuous=dict(md.continuous, gamma=md.gamma),
-                sampled_data=dict(stable=md.sampled.stable,
-                                  spectral_radius=md.sampled.spectral_radius,
-                                  hinf_norm=md.sampled.hinf,
-                                  hinf_frequency=md.sampled.hinf_frequency,
-                                  h2_norm=md.sampled.h2,
-                                  plant="discrete_plant of this phase",
-                                  h2_definition="sqrt(sum_{k>=1} ||g_k||_F^2 / dt), g_k the "
-                                                "closed-loop pulse response (strictly proper "
-                                                "part, ZOH-held unit white noise)"),
-                digital=md.digital, details=md.details, synthesis_plant=md.synthesis_plant,
-                timing_s=md.seconds,
-                norm_definitions=dict(
-                    hinf_norm="sup over frequency of the largest singular value of the "
-                              "closed loop w = [w1, w2] -> z = [z1, z2]",
-                    h2_norm="H2 norm of the strictly proper part of the closed loop (the "
-                            "full H2 norm is infinite: W_e has a direct feedthrough)"))
-            if m == "mu":
-                if md.digital["route"] == "direct-discrete":
-                    entry["mu_peaks"] = md.digital["direct"]["mu_peaks"]
-                else:
-                    entry["mu_peaks"] = md.details["mu_peaks"]
-                entry["continuous"]["mu_peaks"] = md.details["mu_peaks"]
-            if m == "h2hinf":
-                entry["gamma_channel"] = md.details["gamma_channel"]
+            entry = _method_entry(md, pdict)
             methods[m] = entry
-            timings[str(ph)][m] = md.seconds
+            timings[str(ph)][m] = md.seconds.as_dict()
         phases[str(ph)] = dict(
             phase=ph, n=plant.nu,
             controlled_joints=PHASE_JOINTS[ph]["controlled"],

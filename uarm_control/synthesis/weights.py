@@ -34,6 +34,7 @@ __all__ = [
     "diagonal_weight_ss",
     "SEED_EPSILON_PERCENT",
     "PHASE1_KV_DEFAULT",
+    "seed_mixed_weights",
 ]
 
 #: Table 3's ``ε (%)`` as read (:data:`uarm_control.seed000.EPSILON_PERCENT`).
@@ -154,3 +155,24 @@ def diagonal_weight_ss(scalar: tuple[np.ndarray, ...], n: int) -> tuple[np.ndarr
     a, b, c, d = scalar
     eye = np.eye(n)
     return (np.kron(eye, a), np.kron(eye, b), np.kron(eye, c), np.kron(eye, d))
+
+
+def seed_mixed_weights(phase: int, phase2_e2: float = seed000.PHASE2_E2_READING
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """``E1``, ``E2`` of the mixed design (seed 000, after Table 4), phase 2 repaired.
+
+    Phase 1 as printed: ``E1 = [[1, 0, 0, −1], [0, 0, 0, 0]]``, ``E2 = [0, 0.01]ᵀ``.
+    Phase 2 (printed 3×8 ``E1`` with a garbled entry and a 3×1 ``E2``): the garbled entry of row 1
+    (column 6) is 0 by the pattern of row 2; a fourth zero row is added so that
+    ``E2 = [[0, 0], [0, 0], [e, 0], [0, e]]`` gives ``R2 = e² I₂ > 0`` with ``E1ᵀ E2 = 0``.
+    """
+    if phase == 1:
+        return np.array(seed000.E1_PHASE1), np.array(seed000.E2_PHASE1)
+    if phase == 2:
+        E1 = np.zeros(seed000.E1_PHASE2_SHAPE)
+        for row, column, value in seed000.E1_PHASE2_ENTRIES:
+            E1[row, column] = value
+        E2 = np.zeros((seed000.E1_PHASE2_SHAPE[0], 2))
+        E2[2, 0] = E2[3, 1] = phase2_e2
+        return E1, E2
+    raise ValueError("phase must be 1 or 2")

@@ -1,0 +1,62 @@
+"""Options of a design run (:class:`DesignOptions`); the defaults reproduce the documented choices."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["DesignOptions"]
+
+
+@dataclass(frozen=True)
+class DesignOptions:
+    """Options of the design run (defaults reproduce the documented choices).
+
+    Attributes
+    ----------
+    dt : float
+        Control period (s) of the digital controllers.
+    kv_phase1 : float
+        Phase-1 ``Kv`` (missing in seed Table 2).
+    eps : float or None
+        Performance-weight ``ε`` (absolute); ``None`` = ``0.01 %`` = ``1e-4``.
+    hinf_rtol, hinf_margin : float
+        Bisection tolerance and the distance of the central controller above ``γ_opt``.
+    beta : float
+        Mixed H2/H∞ ``β`` (``z∞ = E1 x + β E2 u``).
+    phase2_e2 : float
+        Entry of the repaired phase-2 ``E2 = [[0, 0], [0, 0], [e, 0], [0, e]]``.
+    mixed_margin : float
+        The mixed design is run at ``(1 + mixed_margin) γ_opt`` of its H∞ channel.
+    mu_max_iter, mu_max_order : int
+        D-K iterations and largest D-scale order.
+    mu_grid : (float, float, int)
+        μ frequency grid (rad/s): low, high, points.
+    mu_dscale_rel : float
+        Pointwise D-scales are the ones closest to the identity within this fraction of the
+        optimum (:func:`~uarm_control.synthesis.mu.regularized_dscale`).
+    sd_tolerance : float
+        Largest relative difference of the sampled-data norms from the continuous ones before
+        direct discrete-time synthesis is used.
+    prewarp : float or None
+        Tustin pre-warp frequency for the controllers (rad/s), ``None`` for plain Tustin.
+    lmi_crosscheck : bool
+        Run the LMI multi-objective cross-check of the mixed design.
+    timeout : float
+        Time limit (s) of each SLICOT call run in a worker.
+    """
+
+    dt: float = 1e-3
+    kv_phase1: float = 20.0
+    eps: float | None = None
+    hinf_rtol: float = 1e-4
+    hinf_margin: float = 1e-2
+    beta: float = 0.1
+    phase2_e2: float = 0.01
+    mixed_margin: float = 1e-2
+    mu_max_iter: int = 4
+    mu_max_order: int = 4
+    mu_grid: tuple[float, float, int] = (1e-6, 1e8, 280)
+    mu_dscale_rel: float = 0.01
+    sd_tolerance: float = 0.05
+    prewarp: float | None = None
+    lmi_crosscheck: bool = True
+    timeout: float = 60.0
