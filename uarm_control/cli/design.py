@@ -15,12 +15,20 @@ import shlex
 import sys
 import time
 
+from ..synthesis.bounded import SynthesisTimeout, WorkerError
+from ..synthesis.design_file import DesignFileError, design_to_dict, write_design_file
+from ..synthesis.hinf import IllPosedPlantError
+from ..synthesis.mixed import MixedSynthesisError
+from ..synthesis.options import DesignOptions
+from ..synthesis.pipeline import METHODS, design_all
+from ..synthesis.report import make_figures, render_report, sensitivity_studies
+from ..synthesis.riccati import RiccatiError
+
 __all__ = ["main", "build_parser"]
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Command-line options."""
-    from ..synthesis.pipeline import METHODS
     p = argparse.ArgumentParser(prog="design", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="\n".join(__doc__.split("\n")[2:]))
@@ -52,12 +60,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``design`` console script."""
     args = build_parser().parse_args(argv)
-    from ..synthesis.bounded import SynthesisTimeout, WorkerError
-    from ..synthesis.design_file import DesignFileError, design_to_dict, write_design_file
-    from ..synthesis.hinf import IllPosedPlantError
-    from ..synthesis.mixed import MixedSynthesisError
-    from ..synthesis.pipeline import DesignOptions, design_all
-    from ..synthesis.riccati import RiccatiError
 
     def log(msg: str) -> None:
         if not args.quiet:
@@ -76,7 +78,6 @@ def main(argv: list[str] | None = None) -> int:
                              log=log)
         studies = None
         if args.report:
-            from ..synthesis.report import sensitivity_studies
             studies = sensitivity_studies(opts)
             log(f"sensitivity studies {studies['seconds']:.2f} s")
         total = time.perf_counter() - t0
@@ -88,11 +89,9 @@ def main(argv: list[str] | None = None) -> int:
             f"synthesis total {total:.2f} s)")
         figures = None
         if args.figures:
-            from ..synthesis.report import make_figures
             figures = make_figures(designs, args.figures, opts.dt)
             log(f"wrote {len(figures)} figures to {args.figures}")
         if args.report:
-            from ..synthesis.report import render_report
             cmd = "design " + " ".join(shlex.quote(a) for a in (argv if argv is not None
                                                                else sys.argv[1:]))
             render_report(data, figures, args.report, cmd)
