@@ -10,6 +10,7 @@ part ``F_l(P, K) − D11``, which is the H2 problem of ``P`` with ``D11 := 0``. 
 """
 from __future__ import annotations
 
+import control
 import numpy as np
 import scipy.linalg as sla
 
@@ -29,7 +30,6 @@ def zero_d11(P: SS, ny: int, nu: int) -> SS:
 
 
 def _slycot_h2syn(A, B, C, D, ny, nu):
-    import control
     K = control.h2syn(control.ss(A, B, C, D), ny, nu)
     return np.asarray(K.A), np.asarray(K.B), np.asarray(K.C), np.asarray(K.D)
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
+from slycot import ab08nd
 
 from .lti import SS, ss_balance
 from .riccati import RiccatiError, ric
@@ -35,7 +36,6 @@ class IllPosedPlantError(ValueError):
 
 def invariant_zeros(A, B, C, D) -> np.ndarray:
     """Invariant zeros of ``[[A − sI, B], [C, D]]`` (SLICOT ``AB08ND``, any shape)."""
-    from slycot import ab08nd
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     out = ab08nd(n, m, p, A.copy(), B.copy(), C.copy(), D.copy())
     nu, Af, Bf = out[0], out[8], out[9]

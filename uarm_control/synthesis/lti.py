@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+import scipy.linalg as sla
+from slycot import tb01id
 
 __all__ = ["SS", "ss_balance", "lft_lower", "is_stable", "poles", "to_control", "series",
            "parallel", "feedthrough_zeroed"]
@@ -66,7 +68,6 @@ class SS:
         if self.nx == 0:
             return np.broadcast_to(self.D.astype(complex), (len(omega),) + self.D.shape).copy()
         # Hessenberg form makes the batched solves well conditioned and cheap.
-        import scipy.linalg as sla
         H, Q = sla.hessenberg(self.A, calc_q=True)
         Bq, Cq = Q.T @ self.B, self.C @ Q
         eye = np.eye(self.nx)
@@ -122,7 +123,6 @@ def ss_balance(sys: SS) -> tuple[SS, np.ndarray]:
     """
     if sys.nx == 0:
         return sys, np.ones(0)
-    from slycot import tb01id
     _, A, B, C, scale = tb01id(sys.nx, sys.ninputs, sys.noutputs, 10.0, sys.A.copy(),
                                sys.B.copy(), sys.C.copy(), job="A")
     return SS(A, B, C, sys.D, sys.dt), np.asarray(scale, float)
