@@ -277,16 +277,26 @@ def _timings_section(data: dict) -> list[str]:
     return L
 
 
+def _figure_link(f: Path, parent: Path) -> Path:
+    """Path of figure ``f`` relative to the report's directory ``parent`` where possible.
+
+    A figure outside that directory is linked as given (this used to raise ``ValueError``
+    for an absolute path outside it).
+    """
+    try:
+        return Path(f).resolve().relative_to(parent.resolve())
+    except ValueError:
+        pass
+    try:
+        return Path(f).relative_to(parent)
+    except ValueError:
+        return Path(f)
+
+
 def _figures_section(figures: list[Path], path: Path) -> list[str]:
     L = ["## Figures", ""]
     for f in figures:
-        rel = Path(f).relative_to(path.parent) if Path(f).is_absolute() or \
-            str(f).startswith(str(path.parent)) else Path(f)
-        try:
-            rel = Path(f).resolve().relative_to(path.parent.resolve())
-        except ValueError:
-            pass
-        L += [f"![{Path(f).stem}]({rel.as_posix()})", ""]
+        L += [f"![{Path(f).stem}]({_figure_link(f, path.parent).as_posix()})", ""]
     return L
 
 
