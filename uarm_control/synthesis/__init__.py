@@ -3,17 +3,21 @@
 Modules
 -------
 weights, generalized_plant
-    Tables 2--4 and the generalized plant P(s) after eq. 25.
-lti, norms, riccati
-    State-space helpers, LFTs, H∞/H2 norms, Hamiltonian Riccati solver.
+    Tables 2--4 (and the mixed design's E1, E2) and the generalized plant P(s) after eq. 25.
+lti, norms, riccati, closed_loop
+    State-space helpers, LFTs, H∞/H2 norms, Hamiltonian Riccati solver, closed-loop norms.
 h2, hinf, mixed, mu
     The four syntheses (control.h2syn with D11 := 0; γ-bisection + central controller;
     Bernstein--Haddad coupled Riccati equations + LMI cross-check; D-K iteration).
-reduction, discretize
-    Controller reduction with error bounds, Tustin/ZOH, the discrete design plant and the
-    sampled-data evaluation.
-pipeline, design_file, report
-    The complete design run, the design file of INTERFACES.md and the docs/design.md report.
+methods
+    One module per method behind one interface (``PhaseContext`` → ``MethodSynthesis``),
+    registry ``METHODS = ("h2", "hinf", "h2hinf", "mu")``.
+reduction, discretize, digital
+    Controller reduction with error bounds, Tustin/ZOH, the discrete design plant, the
+    sampled-data evaluation and the choice of the digital route.
+options, pipeline, design_file, report
+    The design options, the complete design run, the design file of INTERFACES.md (writer,
+    reader, validator) and the docs/design.md report (studies, figures, markdown).
 
 The controller node loads its controllers with
 :func:`~uarm_control.synthesis.design_file.load_discrete_controller`.

@@ -25,6 +25,9 @@ Layout (JSON, matrices as nested lists, row-major)::
 The controller node should use :func:`load_discrete_controller` (or
 :class:`DiscreteControllerRunner`), which checks the file and returns plain numpy matrices.
 """
+# Size (~430 lines, over the ~400 guideline): the design file's format is kept in one module
+# (writer, reader, validator) as asked, and the controller classes DiscreteController /
+# DiscreteControllerRunner stay here until they move to the control-law layer.
 from __future__ import annotations
 
 import json

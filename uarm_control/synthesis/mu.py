@@ -17,6 +17,8 @@ complex) the performance block (``w2 = Δ_p z2``).  The scalings commuting with 
 * :func:`dk_iteration` runs steps 1--6 of the seed; every accepted iteration has a μ peak no
   larger than the previous one (the best controller is kept).
 """
+# Size (~420 lines, just over the ~400 guideline): the μ bounds, the D-scale fit and the D-K
+# iteration share the private scaling helpers; not split in the layout change.
 from __future__ import annotations
 
 import time
