@@ -1,7 +1,6 @@
 """The report (``synthesis.report``): studies, figures and the markdown page, from a small real
 design (both phases, the fast methods h2, hinf and mu; a few seconds)."""
 import functools
-import re
 
 import control
 import matplotlib.image as mpimg
@@ -60,7 +59,7 @@ def test_markdown_gamma_table_has_design_and_seed_values(run):
     # one row per D-K iteration, with the seed's μ column next to it
     its = data["phases"]["1"]["methods"]["mu"]["details"]["iterations"]
     row = _table_row(md, "μ iteration 2")
-    assert row[1] .startswith(f"{its[1]['gamma']:.4f} / {its[1]['mu_peak']:.4f}")
+    assert row[1].startswith(f"{its[1]['gamma']:.4f} / {its[1]['mu_peak']:.4f}")
     assert row[2] == "0.99" and row[4] == "0.92"
     assert "design --json x.json" in md and "h2hinf" not in _section(md, "## Continuous")
 
