@@ -61,9 +61,19 @@ from uarm_control.contract import (
 from uarm_control.experiment import build_experiment, run_apa
 from uarm_control.harness.config import NODE_FILES, config_dir, experiment_parameters
 from uarm_control.harness.domain import private_domain
-from uarm_control.harness.inprocess import RunSpec, overrides, recorder_factory, run_experiment
+from uarm_control.harness.inprocess import (
+    RunSpec,
+    overrides,
+    recorder_factory,
+    run_experiment,
+)
 from uarm_control.harness.processes import NodeProcesses
-from uarm_control.nodes.common import LATCHED_QOS, RELIABLE_QOS, make_executor, ns_from_stamp
+from uarm_control.nodes.common import (
+    LATCHED_QOS,
+    RELIABLE_QOS,
+    make_executor,
+    ns_from_stamp,
+)
 from uarm_control.nodes.controller import ControllerNode
 from uarm_control.nodes.plant import PlantNode
 from uarm_control.recording import BagRecorder

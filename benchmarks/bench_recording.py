@@ -28,8 +28,18 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 
-from uarm_control.contract import (CLOCK, COMMANDS, DISTURBANCE, EXECUTABLES, JOINT_STATES, PHASE, RECORDER_NODE,
-                                   REFERENCE, UARM_JOINTS, disturbance_stamp_label)
+from uarm_control.contract import (
+    CLOCK,
+    COMMANDS,
+    DISTURBANCE,
+    EXECUTABLES,
+    JOINT_STATES,
+    PHASE,
+    RECORDER_NODE,
+    REFERENCE,
+    UARM_JOINTS,
+    disturbance_stamp_label,
+)
 from uarm_control.harness.demo import TARGETS_DEG
 from uarm_control.harness.domain import private_domain
 from uarm_control.harness.inprocess import overrides

@@ -6,8 +6,14 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from uarm_control.recording import CONTRACT_TOPICS, SplitBagWriter, TopicSpec
-from uarm_control.recording.synthetic import (TYPESTORE, clock, float_array, joint_state,  # noqa: F401
-                                              phase, serialize)
+from uarm_control.recording.synthetic import (  # noqa: F401
+    TYPESTORE,
+    clock,
+    float_array,
+    joint_state,
+    phase,
+    serialize,
+)
 
 
 class FakeClock:

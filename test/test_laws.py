@@ -5,14 +5,24 @@ import math
 
 import numpy as np
 import pytest
-
 from reference_dynamics import uarm2_reference
+
 from uarm_control.contract import Phase
 from uarm_control.experiment import run_apa
-from uarm_control.laws import (ApaExperiment, ApaSchedule, PdGains, QuinticSegment, computed_torque,
-                               disturbance_profile, tau_d1, tau_d2)
+from uarm_control.laws import (
+    ApaExperiment,
+    ApaSchedule,
+    GatedDisturbance,
+    PdGains,
+    QuinticSegment,
+    computed_torque,
+    disturbance_profile,
+    tau_d1,
+    tau_d2,
+)
 from uarm_control.models import build_model, partition_terms
-from uarm_control.sim.rig import RigConfig, RigSimulator
+from uarm_control.sim.config import RigConfig
+from uarm_control.sim.rig import RigSimulator
 
 GAINS = {1: PdGains.of([20.0], [20.0]), 2: PdGains.of([10.0, 20.0], [5.0, 20.0])}
 RNG = np.random.default_rng(11)
@@ -94,11 +104,10 @@ def test_coupling_guard_bounds_m_bar():
     assert abs(guarded.M_bar[0, 0]) == pytest.approx(abs(0.001 - 0.2 * 0.05 / 0.02))
 
 
-def bare_run(ideal, disturbance=None, gains=GAINS, **schedule):
+def bare_run(ideal, disturbance: str | None = None, gains=GAINS, **schedule):
     sim = RigSimulator(RigConfig(ideal=ideal), configuration="APA", brakes_engaged=["joint3"])
     experiment = ApaExperiment(build_model("uarm2"), gains, schedule=ApaSchedule(**schedule))
-    fn = None if disturbance is None else (
-        lambda t: np.array([disturbance(t) if t < 2.0 else 0.0, 0.0, 0.0]))
+    fn = None if disturbance is None else GatedDisturbance(disturbance, "joint1", sim.joint_names)
     return run_apa(sim, experiment, fn), experiment
 
 

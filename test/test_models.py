@@ -5,11 +5,20 @@ import math
 
 import numpy as np
 import pytest
-
 from reference_dynamics import ReferenceArm, uarm2_reference
-from uarm_control.models import (MODEL_NAMES, build_model, partition_terms, partitioned_dynamics)
-from uarm_control.models.flexible_joint import (FlexibleJointParameters, spring_energy,
-                                                spring_stiffness, spring_torque)
+
+from uarm_control.models import (
+    MODEL_NAMES,
+    build_model,
+    partition_terms,
+    partitioned_dynamics,
+)
+from uarm_control.models.flexible_joint import (
+    FlexibleJointParameters,
+    spring_energy,
+    spring_stiffness,
+    spring_torque,
+)
 
 RNG = np.random.default_rng(20261214)
 

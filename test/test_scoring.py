@@ -8,11 +8,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from bag_factory import clock, float_array, joint_state, phase, write_bag
+
 from uarm_control.cli.score import main as score_main
-from uarm_control.scoring import (L2_UNIT_NOTE, BagError, format_tables, load_run, rms_error_deg, score_bags,
-                                  score_run, total_torque)
+from uarm_control.scoring import (
+    L2_UNIT_NOTE,
+    BagError,
+    format_tables,
+    load_run,
+    rms_error_deg,
+    score_bags,
+    score_run,
+    total_torque,
+)
 from uarm_control.scoring.bagdata import receive_to_plant_time
 from uarm_control.scoring.plots import phase_changes
 

@@ -3,14 +3,22 @@ analytic values and hand-built cases."""
 import numpy as np
 import pytest
 
-from uarm_control.synthesis.closed_loop import (ClosedLoopNorms, band_limited_h2,
-                                                closed_loop_norms)
-from uarm_control.synthesis.digital import (DigitalRoute, DirectRoute, ReductionInfo,
-                                            RouteNorms, within_tolerance)
+from uarm_control.synthesis.closed_loop import (
+    ClosedLoopNorms,
+    band_limited_h2,
+    closed_loop_norms,
+)
+from uarm_control.synthesis.digital import (
+    DigitalRoute,
+    DirectRoute,
+    ReductionInfo,
+    RouteNorms,
+    within_tolerance,
+)
 from uarm_control.synthesis.discretize import SampledDataNorms
 from uarm_control.synthesis.lti import SS
-from uarm_control.synthesis.methods.hinf import HinfDirect
 from uarm_control.synthesis.methods.h2 import H2Direct
+from uarm_control.synthesis.methods.hinf import HinfDirect
 
 
 def _plant(a: float) -> SS:

@@ -9,12 +9,16 @@ import sys
 import control
 import numpy as np
 import pytest
-
 from _synthesis_common import design_run, grid_peak, ss_from
-from uarm_control.synthesis.design_file import (CONTRACT_METHOD_KEYS, DesignFileError,
-                                                DiscreteControllerRunner,
-                                                load_discrete_controller, read_design_file,
-                                                write_design_file)
+
+from uarm_control.laws.robust import DiscreteControllerRunner, robust_correction
+from uarm_control.synthesis.design_file import (
+    CONTRACT_METHOD_KEYS,
+    DesignFileError,
+    load_discrete_controller,
+    read_design_file,
+    write_design_file,
+)
 
 METHODS = ("h2", "hinf", "h2hinf", "mu")
 CASES = [(p, m) for p in (1, 2) for m in METHODS]
@@ -208,7 +212,7 @@ def test_round_trip_and_typed_loader(design, tmp_path):
             y = np.full(c.n, 0.01 * (k + 1))
             u_ref = c.C @ x + c.D @ y
             x = c.A @ x + c.B @ y
-            np.testing.assert_allclose(run.correction(y), -u_ref)
+            np.testing.assert_allclose(robust_correction(run, y), -u_ref)
     with pytest.raises(DesignFileError, match="designed for dt"):
         load_discrete_controller(path, 1, "hinf", dt=2e-3)
     with pytest.raises(DesignFileError, match="not designed"):

@@ -3,11 +3,19 @@ import control
 import numpy as np
 import pytest
 
-from uarm_control.synthesis.bounded import SynthesisTimeout, WorkerError, call_with_timeout
+from uarm_control.synthesis.bounded import (
+    SynthesisTimeout,
+    WorkerError,
+    call_with_timeout,
+)
 from uarm_control.synthesis.generalized_plant import build_generalized_plant
 from uarm_control.synthesis.h2 import h2_optimal_cost, h2_riccati, h2syn, zero_d11
-from uarm_control.synthesis.hinf import (IllPosedPlantError, hinf_feasible, hinfsyn,
-                                         normalize_plant)
+from uarm_control.synthesis.hinf import (
+    IllPosedPlantError,
+    hinf_feasible,
+    hinfsyn,
+    normalize_plant,
+)
 from uarm_control.synthesis.lti import SS, is_stable, lft_lower
 from uarm_control.synthesis.norms import NormError, h2_norm
 from uarm_control.synthesis.weights import seed_phase_parameters

@@ -5,9 +5,15 @@ import numpy as np
 import pytest
 
 from uarm_control.synthesis.lti import to_control
-from uarm_control.synthesis.methods import METHODS, REGISTRY, MethodSynthesis, get_method
+from uarm_control.synthesis.methods import (
+    METHODS,
+    REGISTRY,
+    MethodSynthesis,
+    get_method,
+)
 from uarm_control.synthesis.options import DesignOptions
-from uarm_control.synthesis.pipeline import METHODS as PIPELINE_METHODS, phase_context
+from uarm_control.synthesis.pipeline import METHODS as PIPELINE_METHODS
+from uarm_control.synthesis.pipeline import phase_context
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,14 @@ from uarm_control.synthesis.generalized_plant import build_generalized_plant
 from uarm_control.synthesis.h2 import h2syn
 from uarm_control.synthesis.hinf import hinf_central, hinfsyn
 from uarm_control.synthesis.lti import is_stable, lft_lower
-from uarm_control.synthesis.mixed import (MixedProblem, auxiliary_cost, bernstein_haddad,
-                                          lmi_mixed_h2hinf, mixed_plant_h2, mixed_plant_hinf)
+from uarm_control.synthesis.mixed import (
+    MixedProblem,
+    auxiliary_cost,
+    bernstein_haddad,
+    lmi_mixed_h2hinf,
+    mixed_plant_h2,
+    mixed_plant_hinf,
+)
 from uarm_control.synthesis.norms import h2_norm, hinf_norm, sigma_max
 from uarm_control.synthesis.pipeline import seed_mixed_weights
 from uarm_control.synthesis.weights import seed_phase_parameters
@@ -87,6 +93,7 @@ def _aux_gradient(pb, K, gamma):
     closed-loop blocks (no use of the coupled equations).
     """
     import scipy.linalg as sla
+
     from uarm_control.synthesis.riccati import ric
     n = pb.n
     A, B1, B2, C2, D21 = pb.A, pb.B1, pb.B2, pb.C2, pb.D21

@@ -7,8 +7,13 @@ import pytest
 
 from uarm_control.synthesis.generalized_plant import build_generalized_plant
 from uarm_control.synthesis.lti import SS, is_stable, lft_lower
-from uarm_control.synthesis.mu import (dk_iteration, fit_dscale, mu_frequency_sweep,
-                                       mu_lower_bound, mu_upper_bound)
+from uarm_control.synthesis.mu import (
+    dk_iteration,
+    fit_dscale,
+    mu_frequency_sweep,
+    mu_lower_bound,
+    mu_upper_bound,
+)
 from uarm_control.synthesis.weights import seed_phase_parameters
 
 

@@ -3,8 +3,11 @@ import numpy as np
 import pytest
 
 from uarm_control.synthesis.generalized_plant import build_generalized_plant
-from uarm_control.synthesis.weights import (performance_weight_value, seed_phase_parameters,
-                                            uncertainty_weight_value)
+from uarm_control.synthesis.weights import (
+    performance_weight_value,
+    seed_phase_parameters,
+    uncertainty_weight_value,
+)
 
 POINTS = [0.0, 1e-4j, 0.3j, 1.0 + 2.0j, 7.0j, 1e3j, 4e4j, 1e6j, 3e7j]
 

@@ -3,12 +3,21 @@ import control
 import numpy as np
 import pytest
 
-from uarm_control.synthesis.discretize import (c2d_tustin, c2d_zoh, d2c_tustin,
-                                               residualize_states, tustin_constant)
+from uarm_control.synthesis.discretize import (
+    c2d_tustin,
+    c2d_zoh,
+    d2c_tustin,
+    residualize_states,
+    tustin_constant,
+)
 from uarm_control.synthesis.lti import SS, parallel
-from uarm_control.synthesis.reduction import (balanced_residualization, balanced_truncation,
-                                              hankel_singular_values, modal_split,
-                                              reduce_for_sampling)
+from uarm_control.synthesis.reduction import (
+    balanced_residualization,
+    balanced_truncation,
+    hankel_singular_values,
+    modal_split,
+    reduce_for_sampling,
+)
 
 
 def _diff_norm(G, H):

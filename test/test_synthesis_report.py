@@ -6,16 +6,22 @@ import control
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
-
 from _synthesis_common import ss_from
+
 from uarm_control import seed000
 from uarm_control.synthesis.design_file import design_to_dict
 from uarm_control.synthesis.options import DesignOptions
 from uarm_control.synthesis.pipeline import design_all
-from uarm_control.synthesis.report import (SEED_TABLE5, make_figures, render_markdown,
-                                           render_report, sensitivity_studies)
+from uarm_control.synthesis.report import (
+    SEED_TABLE5,
+    make_figures,
+    render_markdown,
+    render_report,
+    sensitivity_studies,
+)
 from uarm_control.synthesis.report.differences import why_differ
 from uarm_control.synthesis.report.studies import KV_SWEEP
+from uarm_control.synthesis.report.table5 import table5
 
 FAST = ("h2", "hinf", "mu")
 
@@ -162,3 +168,14 @@ def test_figures_are_png_of_the_drawn_size(run, tmp_path):
     out = render_report(data, files, tmp_path / "docs" / "design.md", "design")
     assert f"![phase1_S]({files[0].parent.resolve().as_posix()}/phase1_S.png)" in \
         out.read_text(encoding="utf-8")                  # outside its directory: as given
+
+
+def test_table5_puts_the_seeds_values_beside_ours():
+    design = {"phases": {str(p): {"methods": {
+        "hinf": {"gamma": 1.5, "details": {"gamma_opt": 1.4}},
+        "h2hinf": {"gamma": 1.06},
+        "mu": {"details": {"gammas": [1.41, 0.998, 0.987]}, "mu_peaks": [1.2, 0.99, 0.98]}}} for p in (1, 2)}}
+    text, data = table5(design)
+    assert "| APA, phase 1 | 1.400 (1.43) | 1.060 (1.05) | 1.410 (1.43) | 0.998 (0.99) | 0.987 |" in text
+    assert "| APA, phase 2 | 1.400 (0.94) | 1.060 (0.999) | 1.410 (0.94) | 0.998 (0.92) | 0.987 |" in text
+    assert data["1"]["mu_peaks"] == [1.2, 0.99, 0.98] and data["2"]["hinf_gamma"] == 1.5

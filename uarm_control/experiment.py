@@ -4,7 +4,7 @@ the nodes read, run in the loop the three nodes run in lockstep.
 The loop: state k → controller (and disturbance) → one plant period. Brake requests go straight
 to the simulator and are confirmed at the first state in which the brake has acted, exactly as the
 plant's services answer. A ROS lockstep run of the same parameters gives the same states bit for
-bit (``test/test_experiment_nodes.py``); this is the physical limit of the design (what the nodes
+bit (``test/test_nodes_experiment.py``); this is the physical limit of the design (what the nodes
 compute, minus messaging) and what the benchmarks compare against.
 
 :class:`ExperimentParameters` holds the three nodes' parameters (each node's defaults, overlaid
@@ -22,7 +22,12 @@ import numpy as np
 from .contract import UARM2, Phase, parameter_defaults
 from .laws.apa import ApaExperiment
 from .laws.disturbances import GatedDisturbance
-from .laws.parameters import CONTROLLER_PARAMETERS, DISTURBANCE_PARAMETERS, apa_experiment_from, gated_disturbance_from
+from .laws.parameters import (
+    CONTROLLER_PARAMETERS,
+    DISTURBANCE_PARAMETERS,
+    apa_experiment_from,
+    gated_disturbance_from,
+)
 from .models.base import FloatArray
 from .sim.parameters import MODEL_PARAMETER, plant_parameter_defaults, rig_from
 from .sim.rig import RigSimulator

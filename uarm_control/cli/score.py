@@ -11,7 +11,16 @@ import sys
 from pathlib import Path
 
 from ..contract import JOINT_STATES
-from ..scoring import BagError, RunData, RunScore, format_tables, load_run, score_run, write_csv, write_json
+from ..scoring import (
+    BagError,
+    RunData,
+    RunScore,
+    format_tables,
+    load_run,
+    score_run,
+    write_csv,
+    write_json,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,7 +54,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.csv:
         write_csv(args.csv, scores, paper=args.paper)
     if args.plot:
-        from ..scoring.plots import figure_names, plot_comparison, plot_run  # matplotlib only when needed
+        from ..scoring.plots import (  # matplotlib only when needed
+            figure_names,
+            plot_comparison,
+            plot_run,
+        )
 
         directory = Path(args.plot)
         for run, score, name in zip(runs, scores, figure_names(runs)):

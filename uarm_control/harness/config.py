@@ -19,7 +19,10 @@ NODE_FILES = {PLANT_NODE: "plant.yaml", CONTROLLER_NODE: "controller.yaml", DIST
 def config_dir() -> Path:
     """``share/uarm_control/config`` of an installed package, else the source tree's ``config/``."""
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        from ament_index_python.packages import (
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
     except ImportError:  # optional: present on a ROS install and with the PyPI wheels
         get_package_share_directory = None
     if get_package_share_directory is not None:

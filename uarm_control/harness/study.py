@@ -19,21 +19,21 @@ from itertools import product
 from pathlib import Path
 from typing import Any, Callable
 
-from .. import seed000
 from ..atomic import atomic_path
-from ..contract import COMPUTED_TORQUE, DISTURBANCE_PROFILES, H2HINF, HINF, LAWS, MU
+from ..contract import COMPUTED_TORQUE, DISTURBANCE_PROFILES, LAWS
 from ..scoring import format_tables, load_run, score_run
 from ..scoring.bagdata import experiment_window
 from ..scoring.metrics import RunScore
 from ..scoring.plots import plot_comparison, plot_run
 from ..synthesis.design_file import design_to_dict, write_design_file
 from ..synthesis.pipeline import DesignOptions, design_all
+from ..synthesis.report.table5 import table5
 from .config import experiment_parameters
 from .domain import private_domain
 from .inprocess import RunSpec, recorder_factory, run_experiment
 from .processes import run_in_processes
 
-__all__ = ["MARKER", "StudyOptions", "StudyRun", "StudyResult", "prepare_output", "run_design", "table5",
+__all__ = ["MARKER", "StudyOptions", "StudyRun", "StudyResult", "prepare_output", "run_design",
            "run_one", "run_all", "run_study"]
 
 #: The file that marks a folder as a previous study's output (which a new study may replace).
@@ -114,41 +114,6 @@ def run_design(out: Path, design_file: str | None, log: Callable[[str], None]) -
     elapsed = time.perf_counter() - t0
     log(f"design: all phases and methods in {elapsed:.1f} s -> {path}")
     return path, elapsed
-
-
-def _pair(ours: float | None, seed: float) -> str:
-    return f"{'–' if ours is None else f'{ours:.3f}'} ({seed:g})"
-
-
-def table5(design: dict) -> tuple[str, dict[str, Any]]:
-    """Seed 000's Table 5 (γ per method and phase, μ per D-K iteration) from a design file's content,
-    as markdown (ours, the seed's in brackets) and as data."""
-    rows, data = [], {}
-    for phase in (1, 2):
-        methods = design["phases"][str(phase)]["methods"]
-        seed = seed000.TABLE_5[phase]
-        entry: dict[str, Any] = {}
-        if HINF in methods:
-            entry["hinf_gamma_opt"] = methods[HINF]["details"].get("gamma_opt", methods[HINF]["gamma"])
-            entry["hinf_gamma"] = methods[HINF]["gamma"]
-        if H2HINF in methods:
-            entry["h2hinf_gamma"] = methods[H2HINF]["gamma"]
-        if MU in methods:
-            entry["mu_gammas"] = list(methods[MU]["details"].get("gammas", []))
-            entry["mu_peaks"] = list(methods[MU].get("mu_peaks", []))
-        data[str(phase)] = entry
-        mu = entry.get("mu_gammas", [])
-        cells = [f"APA, phase {phase}",
-                 _pair(entry.get("hinf_gamma_opt"), seed[HINF]),
-                 _pair(entry.get("h2hinf_gamma"), seed[H2HINF]),
-                 _pair(mu[0] if mu else None, seed[MU][0]),
-                 _pair(mu[1] if len(mu) > 1 else None, seed[MU][1]),
-                 ", ".join(f"{g:.3f}" for g in mu[2:]) or "–"]
-        rows.append("| " + " | ".join(cells) + " |")
-    header = ("Table 5 — γ of the H∞, H2/H∞ and μ controllers: ours (seed)\n\n"
-              "| configuration | H∞ γ_opt | H2/H∞ γ | μ iteration 1 | μ iteration 2 | later μ iterations |\n"
-              "|---|---|---|---|---|---|")
-    return header + "\n" + "\n".join(rows), data
 
 
 def _write_text(path: Path, text: str) -> None:

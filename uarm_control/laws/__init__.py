@@ -6,7 +6,13 @@ from .apa import ApaExperiment, ApaSchedule, BrakeRequest, ControlOutput, Stage
 from .computed_torque import ComputedTorque, PdGains, computed_torque
 from .disturbances import PROFILES as DISTURBANCE_PROFILES
 from .disturbances import GatedDisturbance, disturbance_profile, tau_d1, tau_d2
-from .robust import LawSetup, RobustController, default_gains, load_law, robust_correction
+from .robust import (
+           LawSetup,
+           RobustController,
+           default_gains,
+           load_law,
+           robust_correction,
+)
 from .trajectory import QuinticSegment
 
 __all__ = ["ApaExperiment", "ApaSchedule", "BrakeRequest", "ControlOutput", "Stage", "ComputedTorque",

@@ -11,8 +11,16 @@ import math
 from typing import Any, Mapping, Sequence
 
 from .. import seed000
-from ..contract import (COMPUTED_TORQUE, LAWS, NO_DISTURBANCE, REFERENCE, START_SERVICE, UARM2, UARM_JOINTS,
-                        ParameterSpec)
+from ..contract import (
+    COMPUTED_TORQUE,
+    LAWS,
+    NO_DISTURBANCE,
+    REFERENCE,
+    START_SERVICE,
+    UARM2,
+    UARM_JOINTS,
+    ParameterSpec,
+)
 from ..models import build_model
 from .apa import ApaExperiment, ApaSchedule
 from .disturbances import GatedDisturbance

@@ -12,13 +12,20 @@ import math
 from dataclasses import dataclass
 from typing import Protocol, Sequence
 
+import numpy as np
+
 from .. import seed000
 from ..contract import COMPUTED_TORQUE, LAWS
 from ..models.base import FloatArray
-from ..synthesis.design_file import DiscreteControllerRunner, load_discrete_controller, read_design_file
+from ..synthesis.design_file import (
+    DiscreteController,
+    load_discrete_controller,
+    read_design_file,
+)
 from .computed_torque import PdGains
 
-__all__ = ["RobustController", "LawSetup", "robust_correction", "default_gains", "load_law"]
+__all__ = ["RobustController", "DiscreteControllerRunner", "LawSetup", "robust_correction", "default_gains",
+           "load_law"]
 
 #: The two control phases of configuration APA.
 PHASES = (1, 2)
@@ -32,6 +39,25 @@ class RobustController(Protocol):
 
     def update(self, y: FloatArray) -> FloatArray:
         """Output ``u_k`` for measurement ``y_k`` and advance the state one period."""
+
+
+class DiscreteControllerRunner:
+    """A :class:`~uarm_control.synthesis.design_file.DiscreteController` of the design file, run:
+    ``update(e)`` once per control period returns ``u[k]`` and advances the state (a
+    :class:`RobustController`)."""
+
+    def __init__(self, controller: DiscreteController) -> None:
+        self.controller = controller
+        self.x = controller.initial_state()
+
+    def reset(self) -> None:
+        """Back to ``x = 0`` (e.g. at a phase switch)."""
+        self.x = self.controller.initial_state()
+
+    def update(self, e: Sequence[float]) -> np.ndarray:
+        """Controller output ``u[k]`` for the error sample ``e[k] = q_d − q`` (advances the state)."""
+        u, self.x = self.controller.step(self.x, e)
+        return u
 
 
 def robust_correction(controller: RobustController, error: Sequence[float]) -> list[float]:

@@ -35,7 +35,7 @@ class RobotModel(ABC):
     #: Motor torque limit per joint (N·m) of the physical device the model describes.
     default_torque_limit: tuple[float, ...]
     #: RK4 substeps per 1 kHz period that keep the simulator's integration error below
-    #: 1e-6 (measured in test/test_rig.py); stiffer models need more.
+    #: 1e-6 (measured in test/test_sim_rig.py); stiffer models need more.
     recommended_substeps: int = 2
     #: Joint friction the emulated rig adds on top of the model (viscous N·m·s/rad, Coulomb N·m);
     #: zero for models whose publication specifies all of their dissipation.

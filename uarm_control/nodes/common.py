@@ -19,7 +19,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..contract import ParameterSpec, disturbance_stamp_label, parse_disturbance_stamp_label
+from ..contract import (
+    ParameterSpec,
+    disturbance_stamp_label,
+    parse_disturbance_stamp_label,
+)
 
 #: Reliable, keep-last: every lockstep message must arrive.
 RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,

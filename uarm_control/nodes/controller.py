@@ -56,6 +56,7 @@ from .common import (
     ns_from_stamp,
     run_node,
 )
+
 NODE_NAME = CONTROLLER_NODE
 
 

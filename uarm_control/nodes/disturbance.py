@@ -15,7 +15,11 @@ from std_msgs.msg import Float64MultiArray
 
 from ..contract import DISTURBANCE, DISTURBANCE_NODE, JOINT_STATES, REFERENCE
 from ..laws.disturbances import GatedDisturbance
-from ..laws.parameters import DISTURBANCE_PARAMETERS, TIME_ORIGINS, gated_disturbance_from
+from ..laws.parameters import (
+    DISTURBANCE_PARAMETERS,
+    TIME_ORIGINS,
+    gated_disturbance_from,
+)
 from ..sim.lockstep import StampGate
 from .common import (
     LATEST_QOS,

@@ -63,7 +63,13 @@ from ..contract import (
     brake_service,
     motor_service,
 )
-from ..sim.lockstep import DisturbanceVerdict, LockstepRules, actuator_status, checked_command, checked_vector
+from ..sim.lockstep import (
+    DisturbanceVerdict,
+    LockstepRules,
+    actuator_status,
+    checked_command,
+    checked_vector,
+)
 from ..sim.parameters import MODEL_PARAMETER, plant_parameter_specs, rig_from
 from .common import (
     LATCHED_QOS,

@@ -25,7 +25,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from ..contract import RECORDER_NODE, ParameterSpec
-from ..recording import CONTRACT_TOPICS, BagRecorder, RecordingError, RecordingSummary, TopicSpec, parse_topics
+from ..recording import (
+    CONTRACT_TOPICS,
+    BagRecorder,
+    RecordingError,
+    RecordingSummary,
+    TopicSpec,
+    parse_topics,
+)
 from .common import ContractNode, declare_parameters, make_executor
 
 NODE_NAME = RECORDER_NODE

@@ -10,7 +10,14 @@ from .cdr import MalformedMessage
 from .metadata import read_custom_data
 from .recorder import BagRecorder, RecordingSummary
 from .timebase import TIME_BASES
-from .topics import CONTRACT_BY_NAME, CONTRACT_TOPICS, StampSource, TopicSpec, parse_topic, parse_topics
+from .topics import (
+           CONTRACT_BY_NAME,
+           CONTRACT_TOPICS,
+           StampSource,
+           TopicSpec,
+           parse_topic,
+           parse_topics,
+)
 from .writer import STATE_KEY, STORAGES, WORK_DIR, RecordingError, SplitBagWriter
 
 __all__ = ["BagRecorder", "CONTRACT_BY_NAME", "CONTRACT_TOPICS", "MalformedMessage", "RecordingError",

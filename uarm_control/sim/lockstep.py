@@ -25,7 +25,8 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Mapping, Sequence
 
-from .rig import RigSimulator, checked_vector
+from .config import checked_vector
+from .rig import RigSimulator
 
 __all__ = ["checked_vector", "checked_command", "DisturbanceVerdict", "LockstepRules", "ActuatorStatus", "actuator_status",
            "requests_registered", "StampGate"]

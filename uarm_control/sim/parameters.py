@@ -9,7 +9,8 @@ from typing import Any, Mapping
 
 from ..contract import LOCKSTEP, MODELS, PLANT_MODES, UARM2, ParameterSpec, split_names
 from ..models import build_model, default_payload
-from .rig import DEFAULT_ENCODER_RESOLUTION, RigConfig, RigSimulator
+from .config import DEFAULT_ENCODER_RESOLUTION, RigConfig
+from .rig import RigSimulator
 
 __all__ = ["MODEL_PARAMETER", "plant_parameter_specs", "plant_parameter_defaults", "rig_from"]
 

@@ -16,104 +16,23 @@ impulse acts along the held joint only, so the generalized momenta of the free j
 ``M_FF^{-1} M_FH qd_H^-``; the kinetic energy lost is recorded in :attr:`RigSimulator.brake_energy_loss`.
 Brake engagement and release take effect after a configurable delay, at the first integrator
 substep boundary at or after the request time plus the delay.
+
+(Size: about 430 lines, one class whose hot path — advance, substeps, RK4, sensing — is kept in one
+place; its settings and input checks are in :mod:`.config`.)
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..contract import UARM2
 from ..models import RobotModel, build_model, default_payload
 from ..models.base import FloatArray
+from .config import RigConfig, checked_vector, parse_configuration, per_joint
 from .nonidealities import JointFriction, VelocityEstimator, motor_torque, quantize
-
-#: Encoder resolution of the emulated rig: 51 200 counts per joint revolution (rad).
-DEFAULT_ENCODER_RESOLUTION = 2.0 * math.pi / 51200.0
-
-
-def checked_vector(data: Sequence[float], n: int, what: str) -> list[float]:
-    """``data`` as a list of ``n`` finite floats, or ``ValueError`` saying what is wrong (every
-    input of the rig, from the simulator's API or from a message, is checked by this)."""
-    try:
-        values = [float(v) for v in data]
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be {n} numbers, got {data!r}") from None
-    if len(values) != n:
-        raise ValueError(f"{what} has {len(values)} entries, expected {n} (one per joint in model order)")
-    bad = [i for i, v in enumerate(values) if not math.isfinite(v)]
-    if bad:
-        raise ValueError(f"{what} has non-finite entries at indices {bad}: {values}")
-    return values
-
-
-@dataclass(frozen=True)
-class RigConfig:
-    """Every setting of the emulated rig. ``ideal=True`` switches all non-idealities off.
-
-    Per-joint settings accept one value for all joints or one per joint; ``None`` means the
-    model's own default. Reasons for the defaults: ``docs/assumptions.md``.
-    """
-
-    model: str = UARM2
-    rate_hz: float = 1000.0
-    substeps: int | None = None
-    ideal: bool = False
-    gravity: float | None = None
-    payload_mass: float | None = None
-    friction_viscous: tuple[float, ...] | None = None
-    friction_coulomb: tuple[float, ...] | None = None
-    friction_smoothing_velocity: float = 0.01
-    torque_limit: tuple[float, ...] | None = None
-    encoder_resolution: float = DEFAULT_ENCODER_RESOLUTION
-    velocity_cutoff_hz: float = 100.0
-    velocity_from_encoder: bool = True
-    brake_engage_delay: float = 0.015
-    brake_release_delay: float = 0.010
-
-    def __post_init__(self) -> None:
-        if not (self.rate_hz > 0.0 and math.isfinite(self.rate_hz)):
-            raise ValueError(f"rate_hz must be a positive number, got {self.rate_hz}")
-        if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
-            raise ValueError(f"substeps must be a positive integer, got {self.substeps}")
-        for name in ("brake_engage_delay", "brake_release_delay", "encoder_resolution"):
-            value = getattr(self, name)
-            if not (value >= 0.0 and math.isfinite(value)):
-                raise ValueError(f"{name} must be finite and >= 0, got {value}")
-
-    @property
-    def period(self) -> float:
-        """Control / publish period T (s)."""
-        return 1.0 / self.rate_hz
-
-    def effective(self) -> "RigConfig":
-        """This configuration with the non-idealities removed if ``ideal`` is set."""
-        if not self.ideal:
-            return self
-        return replace(self, payload_mass=0.0, friction_viscous=(0.0,), friction_coulomb=(0.0,),
-                       torque_limit=(math.inf,), encoder_resolution=0.0, velocity_cutoff_hz=0.0,
-                       velocity_from_encoder=False,
-                       brake_engage_delay=0.0, brake_release_delay=0.0)
-
-
-def _per_joint(values: Sequence[float], n: int, name: str) -> FloatArray:
-    array = np.asarray(values, dtype=float).ravel()
-    if array.size == 1:
-        return np.full(n, float(array[0]))
-    if array.size != n:
-        raise ValueError(f"{name} needs 1 or {n} values, got {array.size}")
-    return array
-
-
-def parse_configuration(configuration: str, n: int) -> FloatArray:
-    """``'APA'`` → motor-enabled mask ``[1, 0, 1]``; raises ``ValueError`` on bad input."""
-    text = configuration.strip().upper()
-    if len(text) != n or set(text) - {"A", "P"}:
-        raise ValueError(f"configuration {configuration!r} must have {n} letters A (active) or P (passive)")
-    return np.array([1.0 if c == "A" else 0.0 for c in text])
 
 
 @dataclass
@@ -173,11 +92,11 @@ class RigSimulator:
         self.substep = self.period / self.substeps
         viscous = model.rig_friction[0] if cfg.friction_viscous is None else cfg.friction_viscous
         coulomb = model.rig_friction[1] if cfg.friction_coulomb is None else cfg.friction_coulomb
-        self.friction = JointFriction(_per_joint(viscous, n, "friction_viscous"),
-                                      _per_joint(coulomb, n, "friction_coulomb"),
+        self.friction = JointFriction(per_joint(viscous, n, "friction_viscous"),
+                                      per_joint(coulomb, n, "friction_coulomb"),
                                       cfg.friction_smoothing_velocity)
         limit = self.model.default_torque_limit if cfg.torque_limit is None else cfg.torque_limit
-        self.torque_limit = _per_joint(limit, n, "torque_limit")
+        self.torque_limit = per_joint(limit, n, "torque_limit")
         if np.any(self.torque_limit < 0.0):
             raise ValueError("torque limits must be >= 0")
         self._limit_list = self.torque_limit.tolist()

@@ -22,8 +22,13 @@ options, pipeline, design_file, report
 The controller node loads its controllers with
 :func:`~uarm_control.synthesis.design_file.load_discrete_controller`.
 """
-from .design_file import (DesignFileError, DiscreteController, DiscreteControllerRunner,
-                          available_controllers, load_discrete_controller, read_design_file)
+from .design_file import (
+                          DesignFileError,
+                          DiscreteController,
+                          available_controllers,
+                          load_discrete_controller,
+                          read_design_file,
+)
 
-__all__ = ["DesignFileError", "DiscreteController", "DiscreteControllerRunner",
-           "available_controllers", "load_discrete_controller", "read_design_file"]
+__all__ = ["DesignFileError", "DiscreteController", "available_controllers", "load_discrete_controller",
+           "read_design_file"]

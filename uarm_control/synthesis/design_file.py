@@ -1,4 +1,5 @@
-"""The design file of ``INTERFACES.md`` (``design --json PATH``): writer, reader, typed loader.
+"""Thefrom ..contract import H2, H2HINF, MU, UARM_JOINTS
+ design file of ``INTERFACES.md`` (``design --json PATH``): writer, reader, typed loader.
 
 Layout (JSON, matrices as nested lists, row-major)::
 
@@ -22,12 +23,12 @@ Layout (JSON, matrices as nested lists, row-major)::
                   "details": {...}, "synthesis_plant": {...}, "timing_s": {...}}}},
         "2": {...}}}
 
-The controller node should use :func:`load_discrete_controller` (or
-:class:`DiscreteControllerRunner`), which checks the file and returns plain numpy matrices.
+The controller loads its controllers with :func:`load_discrete_controller`, which checks the file
+and returns a :class:`DiscreteController` of plain numpy matrices; the law runs it with
+:class:`uarm_control.laws.robust.DiscreteControllerRunner`.
 """
-# Size (~430 lines, over the ~400 guideline): the design file's format is kept in one module
-# (writer, reader, validator) as asked, and the controller classes DiscreteController /
-# DiscreteControllerRunner stay here until they move to the control-law layer.
+# Size (~420 lines, over the ~400 guideline): the design file's format is kept in one module as the
+# architecture asks — writer, reader, validator and the typed loader of the controllers it holds.
 from __future__ import annotations
 
 import json
@@ -41,9 +42,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..contract import H2, H2HINF, MU, UARM_JOINTS
+
 __all__ = ["FORMAT", "FORMAT_VERSION", "SIGN_CONVENTION", "DesignFileError",
            "design_to_dict", "write_design_file", "read_design_file", "validate_design",
-           "DiscreteController", "DiscreteControllerRunner", "load_discrete_controller",
+           "DiscreteController", "load_discrete_controller",
            "available_controllers", "CONTRACT_METHOD_KEYS", "PHASE_JOINTS"]
 
 FORMAT = "uarm_control-design"
@@ -54,8 +57,9 @@ CONTRACT_METHOD_KEYS = ("plant", "controller", "discrete_controller", "gamma", "
                         "h2_norm")
 
 #: joints whose error is measured (``controlled``) and joints that get torques (``actuated``)
-PHASE_JOINTS = {1: dict(controlled=["joint2"], actuated=["joint1"]),
-                2: dict(controlled=["joint1", "joint3"], actuated=["joint1", "joint3"])}
+J1, J2, J3 = UARM_JOINTS
+PHASE_JOINTS = {1: dict(controlled=[J2], actuated=[J1]),
+                2: dict(controlled=[J1, J3], actuated=[J1, J3])}
 
 SIGN_CONVENTION = {
     "y": "controller input: tracking error of the controlled joints, y = e = q_d - q (rad), "
@@ -146,13 +150,13 @@ def _method_entry(md, pdict: dict) -> dict:
                       "closed loop w = [w1, w2] -> z = [z1, z2]",
             h2_norm="H2 norm of the strictly proper part of the closed loop (the "
                     "full H2 norm is infinite: W_e has a direct feedthrough)"))
-    if m == "mu":
+    if m == MU:
         if md.digital.route == "direct-discrete":
             entry["mu_peaks"] = md.digital.direct.details.mu_peaks
         else:
             entry["mu_peaks"] = md.details.mu_peaks
         entry["continuous"]["mu_peaks"] = md.details.mu_peaks
-    if m == "h2hinf":
+    if m == H2HINF:
         entry["gamma_channel"] = md.details.gamma_channel
     return entry
 
@@ -245,7 +249,7 @@ def validate_design(data: dict) -> None:
         for m, e in pdat.get("methods", {}).items():
             where = f"phase {ph}, method {m}"
             missing = [k for k in CONTRACT_METHOD_KEYS if k not in e]
-            if m == "mu" and "mu_peaks" not in e:
+            if m == MU and "mu_peaks" not in e:
                 missing.append("mu_peaks")
             if missing:
                 raise DesignFileError(f"{where}: missing keys {missing}")
@@ -262,7 +266,7 @@ def validate_design(data: dict) -> None:
             if nyk != part["ny"] or nuk != part["nu"]:
                 raise DesignFileError(f"{where}: controller is {nuk}x{nyk}, plant needs "
                                       f"{part['nu']}x{part['ny']}")
-            if m == "h2" and e["gamma"] is not None:
+            if m == H2 and e["gamma"] is not None:
                 raise DesignFileError(f"{where}: gamma must be null for h2")
 
 
@@ -355,27 +359,6 @@ class DiscreteController:
         y = np.asarray(y, float).reshape(self.n)
         u = self.C @ x + self.D @ y
         return u, self.A @ x + self.B @ y
-
-
-class DiscreteControllerRunner:
-    """Stateful wrapper: ``update(e)`` once per control period returns ``u``; ``v = −u``."""
-
-    def __init__(self, controller: DiscreteController):
-        self.controller = controller
-        self.x = controller.initial_state()
-
-    def reset(self) -> None:
-        """Back to ``x = 0`` (e.g. at a phase switch)."""
-        self.x = self.controller.initial_state()
-
-    def update(self, e) -> np.ndarray:
-        """Controller output ``u[k]`` for the error sample ``e[k] = q_d − q`` (advances the state)."""
-        u, self.x = self.controller.step(self.x, e)
-        return u
-
-    def correction(self, e) -> np.ndarray:
-        """The computed-torque robust term ``v[k] = −u[k]`` (advances the state)."""
-        return -self.update(e)
 
 
 def available_controllers(path: str | os.PathLike) -> list[tuple[int, str]]:

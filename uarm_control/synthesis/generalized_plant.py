@@ -22,8 +22,12 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from .weights import (PhaseParameters, diagonal_weight_ss, performance_weight_ss,
-                      uncertainty_weight_ss)
+from .weights import (
+    PhaseParameters,
+    diagonal_weight_ss,
+    performance_weight_ss,
+    uncertainty_weight_ss,
+)
 
 __all__ = ["GeneralizedPlant", "build_generalized_plant", "error_dynamics"]
 

@@ -17,8 +17,13 @@ import numpy as np
 
 from .closed_loop import ClosedLoopNorms, band_limited_h2, closed_loop_norms
 from .digital import DigitalRoute, digitalize
-from .discretize import (SampledDataNorms, d2c_tustin, discrete_design_plant,
-                         residualize_states, weight_band_error)
+from .discretize import (
+    SampledDataNorms,
+    d2c_tustin,
+    discrete_design_plant,
+    residualize_states,
+    weight_band_error,
+)
 from .generalized_plant import GeneralizedPlant, build_generalized_plant
 from .hinf import check_hinf_assumptions
 from .lti import SS

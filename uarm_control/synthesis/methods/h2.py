@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass
 
+from ...contract import H2
 from ..h2 import dh2syn, h2syn, zero_d11
 from ..lti import SS
 from .base import MethodSynthesis, PhaseContext, SynthesisMethod, SynthesisPlant
@@ -43,7 +44,7 @@ class H2Direct:
 class H2Method(SynthesisMethod):
     """H2-optimal output feedback (sampled-data objective: the H2 norm)."""
 
-    name = "h2"
+    name = H2
 
     def synthesize(self, ctx: PhaseContext) -> MethodSynthesis:
         """``K = h2syn(P with D11 = 0)``."""

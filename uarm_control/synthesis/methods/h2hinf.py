@@ -9,12 +9,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...contract import H2HINF
 from ..discretize import c2d_zoh, d2c_tustin, residualize_states, sampled_data_norms
 from ..h2 import h2syn
 from ..hinf import hinf_central, hinfsyn
 from ..lti import SS, is_stable, lft_lower
-from ..mixed import (MixedProblem, MixedResult, MixedSynthesisError, bernstein_haddad,
-                     lmi_mixed_h2hinf, mixed_plant_h2, mixed_plant_hinf)
+from ..mixed import (
+    MixedProblem,
+    MixedResult,
+    MixedSynthesisError,
+    bernstein_haddad,
+    lmi_mixed_h2hinf,
+    mixed_plant_h2,
+    mixed_plant_hinf,
+)
 from ..norms import h2_norm, hinf_norm
 from ..weights import seed_mixed_weights
 from .base import MethodSynthesis, PhaseContext, SynthesisMethod, SynthesisPlant
@@ -130,7 +138,7 @@ def mixed_problem(ctx: PhaseContext) -> MixedProblem:
 class MixedMethod(SynthesisMethod):
     """Bernstein--Haddad mixed H2/H∞ (sampled-data objective: the H2 cost subject to the H∞ bound)."""
 
-    name = "h2hinf"
+    name = H2HINF
 
     def synthesize(self, ctx: PhaseContext) -> MethodSynthesis:
         """Solve (15)--(17) just above the channel optimum; verify; LMI cross-check."""

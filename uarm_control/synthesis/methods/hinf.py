@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass
 
+from ...contract import HINF
 from ..discretize import c2d_tustin
 from ..hinf import hinfsyn
 from ..lti import SS
@@ -47,7 +48,7 @@ class HinfMethod(SynthesisMethod):
     The direct route is always computed for comparison (``compare_direct``).
     """
 
-    name = "hinf"
+    name = HINF
 
     def synthesize(self, ctx: PhaseContext) -> MethodSynthesis:
         """``hinfsyn(P)`` at ``(1 + hinf_margin) γ_opt``."""

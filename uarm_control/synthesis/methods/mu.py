@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...contract import MU
 from ..discretize import c2d_tustin
 from ..lti import SS, is_stable, lft_lower
 from ..mu import DKIteration, DKResult, DScaleFit, dk_iteration, mu_frequency_sweep
@@ -86,7 +87,7 @@ class MuDirect:
 class MuMethod(SynthesisMethod):
     """D-K iteration (sampled-data objective: the peak of μ of the discrete loop)."""
 
-    name = "mu"
+    name = MU
 
     def synthesize(self, ctx: PhaseContext) -> MethodSynthesis:
         """D-K iteration on ``P`` with the options' grid, iterations and D-scale order."""

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from ...contract import HINF, MU
 from ..lti import SS, lft_lower
 from ..mu import mu_frequency_sweep
 from ..weights import performance_weight_value, uncertainty_weight_value
@@ -50,7 +51,7 @@ def _save(fig: Figure, path: Path) -> Path:
 def _sensitivity_figure(pd, kind: str, w, wd, We, Wd, dt: float, path: Path) -> Path:
     """``σ̄(S)`` (``kind = "S"``) or ``σ̄(KS)`` of every method with the weight bound."""
     nyq = np.pi / dt
-    ghinf = pd.methods["hinf"].gamma if "hinf" in pd.methods else None
+    ghinf = pd.methods[HINF].gamma if HINF in pd.methods else None
     fig = Figure(figsize=(7.5, 4.6))
     ax = fig.subplots()
     for m, md in pd.methods.items():
@@ -99,7 +100,7 @@ def _weights_figure(pd, w, We, Wd, dt: float, path: Path) -> Path:
 
 def _mu_figure(pd, w, wd, dt: float, path: Path) -> Path:
     """μ of every method's continuous loop and of the μ controller's discrete loop."""
-    plant, md = pd.plant, pd.methods["mu"]
+    plant, md = pd.plant, pd.methods[MU]
     fig = Figure(figsize=(7.0, 4.0))
     ax = fig.subplots()
     P = SS(plant.A, plant.B, plant.C, plant.D)
@@ -111,7 +112,7 @@ def _mu_figure(pd, w, wd, dt: float, path: Path) -> Path:
     Pd = SS(dpl.A, dpl.B, dpl.C, dpl.D, dt)
     Nd = lft_lower(Pd, md.Kd, plant.ny, plant.nu)
     mud, _ = mu_frequency_sweep(Nd, plant.nu, wd)
-    ax.semilogx(wd, mud, color=COLORS["mu"], ls=":", lw=2.0,
+    ax.semilogx(wd, mud, color=COLORS[MU], ls=":", lw=2.0,
                 label=r"$\mu$ controller, discrete loop")
     ax.axvline(np.pi / dt, color="gray", lw=0.8)
     ax.set_xlabel("frequency (rad/s)")
@@ -144,6 +145,6 @@ def make_figures(designs: dict, outdir: str | Path, dt: float) -> list[Path]:
             files.append(_sensitivity_figure(pd, kind, w, wd, We, Wd, dt,
                                              outdir / f"phase{ph}_{kind}.png"))
         files.append(_weights_figure(pd, w, We, Wd, dt, outdir / f"phase{ph}_weights.png"))
-        if "mu" in pd.methods:
+        if MU in pd.methods:
             files.append(_mu_figure(pd, w, wd, dt, outdir / f"phase{ph}_mu.png"))
     return files

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import SEED_TABLE5, fmt as _g, method_entry
+from ...contract import H2HINF, HINF, MU
+from .common import SEED_TABLE5, method_entry
+from .common import fmt as _g
 from .differences import why_differ
 
 __all__ = ["render_report", "render_markdown"]
@@ -34,25 +36,25 @@ def _gamma_rows(data: dict) -> list[str]:
     L = []
     row = [f"H∞: γ_opt (bisection, rtol {opts['hinf_rtol']:g})"]
     for p in (1, 2):
-        e = m(p, "hinf")
-        row += [_g(e["details"]["gamma_opt"]) if e else "–", _g(SEED_TABLE5[p]["hinf"], "{}")]
+        e = m(p, HINF)
+        row += [_g(e["details"]["gamma_opt"]) if e else "–", _g(SEED_TABLE5[p][HINF], "{}")]
     L.append(_row(row))
     row = [f"H∞: central controller level γ = (1 + {opts['hinf_margin']:g}) γ_opt"]
     for p in (1, 2):
-        e = m(p, "hinf")
+        e = m(p, HINF)
         row += [_g(e["continuous"]["gamma"]) if e else "–", ""]
     L.append(_row(row))
     row = ["H2/H∞: γ of the constrained channel w → E1x + βE2u"]
     for p in (1, 2):
-        e = m(p, "h2hinf")
-        row += [_g(e["continuous"]["gamma"]) if e else "–", _g(SEED_TABLE5[p]["h2hinf"], "{}")]
+        e = m(p, H2HINF)
+        row += [_g(e["continuous"]["gamma"]) if e else "–", _g(SEED_TABLE5[p][H2HINF], "{}")]
     L.append(_row(row))
     row = ["H2/H∞: γ_opt of that channel"]
     for p in (1, 2):
-        e = m(p, "h2hinf")
+        e = m(p, H2HINF)
         row += [_g(e["details"]["gamma_opt_channel"]) if e else "–", ""]
     L.append(_row(row))
-    for meth, label in (("hinf", "H∞"), ("h2hinf", "H2/H∞"), ("mu", "μ")):
+    for meth, label in ((HINF, "H∞"), (H2HINF, "H2/H∞"), (MU, "μ")):
         row = [f"{label}: γ of the exported discrete controller (route)"]
         for p in (1, 2):
             e = m(p, meth)
@@ -63,7 +65,7 @@ def _gamma_rows(data: dict) -> list[str]:
 
 def _mu_rows(data: dict) -> list[str]:
     """Table 5 rows of the D-K iterations (γ of the H∞ step / μ peak, next to the seed's μ)."""
-    m = lambda p: method_entry(data, p, "mu")   # noqa: E731
+    m = lambda p: method_entry(data, p, MU)   # noqa: E731
     L = []
     nit = max(len(m(p)["details"]["iterations"]) if m(p) else 0 for p in (1, 2))
     for i in range(nit):
@@ -77,7 +79,7 @@ def _mu_rows(data: dict) -> list[str]:
                 row.append(f"{it['gamma']:.4f} / {it['mu_peak']:.4f}{acc}")
             else:
                 row.append("–")
-            seedmu = SEED_TABLE5[p]["mu"]
+            seedmu = SEED_TABLE5[p][MU]
             row.append(_g(seedmu[i], "{}") if i < len(seedmu) else "")
         L.append(_row(row))
     return L
@@ -182,7 +184,7 @@ def _mixed_section(data: dict) -> list[str]:
          "Riccati residuals (15, 16, 17) |",
          "|---|---|---|---|---|---|---|---|---|---|"]
     for p in (1, 2):
-        e = method_entry(data, p, "h2hinf")
+        e = method_entry(data, p, H2HINF)
         if not e:
             continue
         d = e["details"]
@@ -245,7 +247,7 @@ def _margin_studies(data: dict, st: dict) -> list[str]:
           "‖F_l(P, K)‖∞ on the seed's weighted plant.", "",
           "| phase | margin | γ | J | ‖F_l(P, K)‖∞ |", "|---|---|---|---|---|"]
     for p in (1, 2):
-        e = method_entry(data, p, "h2hinf")
+        e = method_entry(data, p, H2HINF)
         if e:
             L.append(f"| {p} | {e['details']['margin']:g} (design) | "
                      f"{e['continuous']['gamma']:.4f} | {e['details']['h2_cost_J']:.4g} | "
@@ -265,7 +267,7 @@ def _timings_section(data: dict) -> list[str]:
         for meth, t in tm.items():
             L.append(f"| {p} | {meth} | {t['synthesis']:.3f} | {t['digital']:.3f} |")
     for p in (1, 2):
-        e = method_entry(data, p, "h2hinf")
+        e = method_entry(data, p, H2HINF)
         if e and e["details"].get("lmi", {}).get("seconds") is not None:
             L.append(f"| {p} | h2hinf LMI cross-check (continuous) | "
                      f"{e['details']['lmi']['seconds']:.3f} | |")

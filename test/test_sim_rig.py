@@ -5,12 +5,16 @@ import math
 
 import numpy as np
 import pytest
+from reference_dynamics import uarm2_reference
 from scipy.integrate import solve_ivp
 
-from reference_dynamics import uarm2_reference
-from uarm_control.models.flexible_joint import FlexibleJointModel, FlexibleJointParameters
+from uarm_control.models.flexible_joint import (
+    FlexibleJointModel,
+    FlexibleJointParameters,
+)
+from uarm_control.sim.config import DEFAULT_ENCODER_RESOLUTION, RigConfig
 from uarm_control.sim.nonidealities import JointFriction, VelocityEstimator, quantize
-from uarm_control.sim.rig import DEFAULT_ENCODER_RESOLUTION, RigConfig, RigSimulator, solve_spd
+from uarm_control.sim.rig import RigSimulator, solve_spd
 
 RNG = np.random.default_rng(7)
 

@@ -14,17 +14,24 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from ros_helpers import Harness
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, UInt8
+from test_nodes_plant_process import console_script, stop
+from test_recording import read_storage_file_plainly
 
-from ros_helpers import Harness
-from test_plant_process import console_script, stop
-from test_recording_core import read_storage_file_plainly
-from uarm_control.contract import (CLOCK, COMMANDS, DISTURBANCE, DISTURBANCE_STAMP_PREFIX, JOINT_STATES, PHASE,
-                                   REFERENCE)
+from uarm_control.contract import (
+    CLOCK,
+    COMMANDS,
+    DISTURBANCE,
+    DISTURBANCE_STAMP_PREFIX,
+    JOINT_STATES,
+    PHASE,
+    REFERENCE,
+)
 from uarm_control.nodes.common import LATCHED_QOS, disturbance_message, stamp_from_ns
 from uarm_control.nodes.recorder import RecorderNode, drain
 from uarm_control.recording import STATE_KEY, WORK_DIR, RecordingError
@@ -144,6 +151,7 @@ def test_a_lockstep_plant_run_recorded_and_scored(harness, tmp_path):
     """Plant, a lockstep client publishing commands, references and the phase, and the recorder on
     one executor: the bag's scores equal those computed from the states the client itself saw."""
     from ros_helpers import LockstepProbe
+
     from uarm_control.nodes.plant import PlantNode
     from uarm_control.scoring import load_run, score_run
 

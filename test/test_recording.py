@@ -11,14 +11,27 @@ from pathlib import Path
 
 import pytest
 import yaml
+from bag_factory import FakeClock, clock, float_array, joint_state, phase
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 
-from bag_factory import FakeClock, clock, float_array, joint_state, phase
 from uarm_control import contract
-from uarm_control.recording import (CONTRACT_TOPICS, STATE_KEY, WORK_DIR, BagRecorder, MalformedMessage,
-                                    RecordingError, SplitBagWriter, TopicSpec, parse_topics)
-from uarm_control.recording.cdr import label_stamp_ns, leading_time_ns, multiarray_first_label
+from uarm_control.recording import (
+    CONTRACT_TOPICS,
+    STATE_KEY,
+    WORK_DIR,
+    BagRecorder,
+    MalformedMessage,
+    RecordingError,
+    SplitBagWriter,
+    TopicSpec,
+    parse_topics,
+)
+from uarm_control.recording.cdr import (
+    label_stamp_ns,
+    leading_time_ns,
+    multiarray_first_label,
+)
 
 NAMES = ["joint1", "joint2", "joint3"]
 

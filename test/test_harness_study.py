@@ -11,7 +11,8 @@ from uarm_control.experiment import run_apa
 from uarm_control.laws import ApaExperiment, load_law, tau_d1
 from uarm_control.models import build_model
 from uarm_control.scoring import load_run, score_run
-from uarm_control.sim.rig import RigConfig, RigSimulator
+from uarm_control.sim.config import RigConfig
+from uarm_control.sim.rig import RigSimulator
 
 
 @pytest.fixture(scope="module")

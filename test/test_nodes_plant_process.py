@@ -9,12 +9,18 @@ from pathlib import Path
 
 import pytest
 import yaml
+from ros_helpers import Harness, LockstepProbe
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from ros_helpers import Harness, LockstepProbe
-from uarm_control.contract import CLOCK, DISTURBANCE, RESET_SERVICE, brake_service, motor_service
+from uarm_control.contract import (
+    CLOCK,
+    DISTURBANCE,
+    RESET_SERVICE,
+    brake_service,
+    motor_service,
+)
 from uarm_control.harness.processes import stop_process
 from uarm_control.nodes.common import RELIABLE_QOS, disturbance_message, ns_from_stamp
 from uarm_control.sim.parameters import plant_parameter_specs

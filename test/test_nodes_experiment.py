@@ -9,20 +9,25 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rclpy.node import Node
+from ros_helpers import Harness
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt8
 
-from ros_helpers import Harness
-from uarm_control.experiment import run_apa
+from uarm_control.contract import DISTURBANCE, JOINT_STATES, LAWS, PHASE, REFERENCE
+from uarm_control.experiment import ExperimentParameters, run_apa
+from uarm_control.harness.inprocess import RunSpec, run_experiment
+from uarm_control.harness.processes import stop_process
 from uarm_control.laws import ApaExperiment, load_law
 from uarm_control.laws.disturbances import tau_d1, tau_d2
 from uarm_control.models import build_model
-from uarm_control.sim.rig import RigConfig, RigSimulator
-from uarm_control.contract import DISTURBANCE, JOINT_STATES, LAWS, PHASE, REFERENCE
-from uarm_control.experiment import ExperimentParameters
-from uarm_control.harness.inprocess import RunSpec, run_experiment
-from uarm_control.harness.processes import stop_process
-from uarm_control.nodes.common import LATCHED_QOS, RELIABLE_QOS, disturbance_stamp, ns_from_stamp
+from uarm_control.nodes.common import (
+    LATCHED_QOS,
+    RELIABLE_QOS,
+    disturbance_stamp,
+    ns_from_stamp,
+)
+from uarm_control.sim.config import RigConfig
+from uarm_control.sim.rig import RigSimulator
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = np.radians([30.0, 20.0, 10.0])

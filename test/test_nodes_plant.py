@@ -8,19 +8,27 @@ import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from reference_dynamics import uarm2_reference
+from ros_helpers import Harness, LockstepProbe, RosoutWatcher, stamp_seconds
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from reference_dynamics import uarm2_reference
-from ros_helpers import Harness, LockstepProbe, RosoutWatcher, stamp_seconds
-from uarm_control.contract import (CLOCK, COMMANDS, DISTURBANCE, JOINT_STATES, RESET_SERVICE, brake_service,
-                                   motor_service)
+from uarm_control.contract import (
+    CLOCK,
+    COMMANDS,
+    DISTURBANCE,
+    JOINT_STATES,
+    RESET_SERVICE,
+    brake_service,
+    motor_service,
+)
 from uarm_control.nodes.common import RELIABLE_QOS, disturbance_message, ns_from_stamp
 from uarm_control.nodes.plant import PlantNode
+from uarm_control.sim.config import RigConfig
 from uarm_control.sim.lockstep import StampGate
-from uarm_control.sim.rig import RigConfig, RigSimulator
+from uarm_control.sim.rig import RigSimulator
 
 RNG = np.random.default_rng(3)
 

@@ -1,0 +1,108 @@
+"""The harness: ROS domains, the shipped config, node processes, the study's helpers."""
+from __future__ import annotations
+
+import fcntl
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+from uarm_control.contract import (
+    CONTROLLER_NODE,
+    DISTURBANCE_NODE,
+    EXECUTABLES,
+    PLANT_NODE,
+)
+from uarm_control.harness.config import (
+    NODE_FILES,
+    config_dir,
+    experiment_parameters,
+    node_parameters,
+)
+from uarm_control.harness.domain import (
+    LOCK_DIR,
+    claim_domain,
+    private_domain,
+    release_domain,
+)
+from uarm_control.harness.processes import NodeProcesses
+from uarm_control.harness.study import MARKER, prepare_output
+
+
+def test_a_claimed_domain_is_nobody_elses_until_released():
+    with private_domain() as first, private_domain() as second:
+        assert first != second
+        # another process sees the lock: it cannot take the same domain
+        code = ("import fcntl, os, sys; fd = os.open(sys.argv[1], os.O_RDWR)\n"
+                "try:\n    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)\nexcept BlockingIOError:\n    sys.exit(3)")
+        held = subprocess.run([sys.executable, "-c", code, str(LOCK_DIR / f"{first}.lock")])
+        assert held.returncode == 3
+    fd = os.open(LOCK_DIR / f"{first}.lock", os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released: free again
+    finally:
+        os.close(fd)
+    domain, lock = claim_domain()
+    release_domain(lock)
+    assert 1 <= domain < 200
+
+
+def test_the_shipped_config_is_found_and_read():
+    directory = config_dir()
+    assert all((directory / name).is_file() for name in NODE_FILES.values())
+    assert node_parameters(PLANT_NODE)["brakes_engaged"] == "joint3"
+    assert node_parameters(CONTROLLER_NODE)["final_time"] == 5.0
+    assert node_parameters(DISTURBANCE_NODE)["joint"] == "joint1"
+
+
+def test_a_params_file_without_the_nodes_section_is_refused(tmp_path):
+    (tmp_path / NODE_FILES[PLANT_NODE]).write_text("other_node:\n  ros__parameters: {}\n")
+    with pytest.raises(ValueError, match="has no uarm_plant"):
+        node_parameters(PLANT_NODE, tmp_path)
+
+
+def test_experiment_parameters_give_ct_no_design_file():
+    ct = experiment_parameters("ct", "td2", "design.json")
+    mu = experiment_parameters("mu", "none", "design.json")
+    assert ct.controller["design_file"] == "" and ct.disturbance["profile"] == "td2"
+    assert mu.controller["design_file"] == "design.json" and mu.controller["law"] == "mu"
+    assert mu.plant == node_parameters(PLANT_NODE)
+
+
+def test_node_processes_log_to_files_and_stop_cleanly(tmp_path, domain_id):
+    with NodeProcesses(domain_id, logs=tmp_path / "logs") as nodes:
+        plant = nodes.start(EXECUTABLES[PLANT_NODE], "-p", "mode:=lockstep")
+        deadline = time.monotonic() + 30
+        while "rig, configuration" not in (tmp_path / "logs" / "plant_sim.log").read_text():
+            nodes.check_alive("the plant's first log line")
+            assert time.monotonic() < deadline, "plant_sim wrote no start-up line"
+            time.sleep(0.1)
+    assert nodes.exit_codes == {"plant_sim": 0} and plant.returncode == 0
+    assert nodes._files == []  # closed
+
+
+def test_a_node_that_dies_is_named(tmp_path, domain_id):
+    with NodeProcesses(domain_id, logs=tmp_path) as nodes:
+        nodes.start(EXECUTABLES[PLANT_NODE], "-p", "mode:=sideways")
+        deadline = time.monotonic() + 30
+        with pytest.raises(RuntimeError, match=r"plant_sim exited with [^0].*plant_sim\.log"):
+            while time.monotonic() < deadline:
+                nodes.check_alive("nothing")
+                time.sleep(0.1)
+    assert "mode must be one of" in (tmp_path / "plant_sim.log").read_text()
+
+
+def test_a_study_replaces_only_a_previous_studys_output(tmp_path):
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "keep.txt").write_text("mine")
+    with pytest.raises(FileExistsError, match="not a previous study"):
+        prepare_output(foreign, overwrite=False)
+    previous = tmp_path / "previous"
+    (previous / "bags").mkdir(parents=True)
+    (previous / MARKER).write_text("{}")
+    (previous / "old.txt").write_text("old")
+    prepare_output(previous, overwrite=False)
+    assert sorted(p.name for p in previous.iterdir()) == ["bags"]
