@@ -58,7 +58,7 @@ from uarm_control.contract import (
     UARM_JOINTS,
     Phase,
 )
-from uarm_control.experiment import build_experiment, run_apa
+from uarm_control.experiment import build_experiment, run_loop
 from uarm_control.harness.config import NODE_FILES, config_dir, experiment_parameters
 from uarm_control.harness.domain import private_domain
 from uarm_control.harness.inprocess import (
@@ -124,7 +124,7 @@ def bench_bare(design_file: Path) -> float:
     """Steps per second of the ROS-free loop (physics + control + disturbance)."""
     parts = build_experiment(experiment_parameters(LAW, PROFILE, str(design_file)))
     start = time.perf_counter()
-    run = run_apa(parts.sim, parts.controller, parts.disturbance)
+    run = run_loop(parts.sim, parts.controller, parts.disturbance)
     return (len(run.time) - 1) / (time.perf_counter() - start)
 
 

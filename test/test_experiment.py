@@ -11,7 +11,7 @@ from uarm_control.contract import CONTROLLER_NODE, DISTURBANCE_NODE, PLANT_NODE
 from uarm_control.experiment import (
     ExperimentParameters,
     build_experiment,
-    run_apa,
+    run_loop,
     run_without_ros,
 )
 from uarm_control.harness.config import config_dir, experiment_parameters
@@ -57,7 +57,7 @@ def test_the_experiment_built_from_parameters_equals_one_built_by_hand_bit_for_b
     """An independent construction: the rig and law from their classes, the disturbance gate as a lambda."""
     run = run_without_ros(experiment_parameters("ct", "td1"))
     sim = RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"])
-    by_hand = run_apa(sim, ApaExperiment(build_model("uarm2"), default_gains()),
+    by_hand = run_loop(sim, ApaExperiment(build_model("uarm2"), default_gains()),
                       lambda t: np.array([tau_d1(t) if t < 2.0 else 0.0, 0.0, 0.0]))
     assert np.array_equal(run.position, by_hand.position) and np.array_equal(run.effort, by_hand.effort)
     assert np.array_equal(run.disturbance, by_hand.disturbance) and run.time[-1] == pytest.approx(5.0)

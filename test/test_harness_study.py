@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from uarm_control.cli.study import main as study
-from uarm_control.experiment import run_apa
+from uarm_control.experiment import run_loop
 from uarm_control.laws import ApaExperiment, load_law, tau_d1
 from uarm_control.models import build_model
 from uarm_control.scoring import load_run, score_run
@@ -40,7 +40,7 @@ def test_reduced_study_records_scores_and_reports(tmp_path, design_file, capsys)
     # the recorded, scored numbers equal E_tau and L2 computed independently from the ROS-free loop
     law = load_law("hinf", str(design_file), 1e-3)
     sim = RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"])
-    bare = run_apa(sim, ApaExperiment(build_model("uarm2"), law.gains, law.robust),
+    bare = run_loop(sim, ApaExperiment(build_model("uarm2"), law.gains, law.robust),
                    lambda t: np.array([tau_d1(t) if t < 2.0 else 0.0, 0.0, 0.0]))
     e_tau = float(np.abs(bare.effort[1:]).sum() * 1e-3)
     error = np.where(np.isnan(bare.reference), 0.0, bare.reference - bare.position)

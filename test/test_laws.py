@@ -8,7 +8,7 @@ import pytest
 from reference_dynamics import uarm2_reference
 
 from uarm_control.contract import Phase
-from uarm_control.experiment import run_apa
+from uarm_control.experiment import run_loop
 from uarm_control.laws import (
     ApaExperiment,
     ApaSchedule,
@@ -108,7 +108,7 @@ def bare_run(ideal, disturbance: str | None = None, gains=GAINS, **schedule):
     sim = RigSimulator(RigConfig(ideal=ideal), configuration="APA", brakes_engaged=["joint3"])
     experiment = ApaExperiment(build_model("uarm2"), gains, schedule=ApaSchedule(**schedule))
     fn = None if disturbance is None else GatedDisturbance(disturbance, "joint1", sim.joint_names)
-    return run_apa(sim, experiment, fn), experiment
+    return run_loop(sim, experiment, fn), experiment
 
 
 def test_apa_ct_ideal_tracks_within_0_01_deg_and_respects_the_brakes():

@@ -13,8 +13,8 @@ from ros_helpers import Harness
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt8
 
-from uarm_control.contract import DISTURBANCE, JOINT_STATES, LAWS, PHASE, REFERENCE
-from uarm_control.experiment import ExperimentParameters, run_apa
+from uarm_control.contract import APA_LAWS, DISTURBANCE, JOINT_STATES, PHASE, REFERENCE
+from uarm_control.experiment import ExperimentParameters, run_loop
 from uarm_control.harness.inprocess import RunSpec, run_experiment
 from uarm_control.harness.processes import stop_process
 from uarm_control.laws import ApaExperiment, load_law
@@ -79,7 +79,7 @@ def design_file(tmp_path_factory):
     return path
 
 
-@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize("law", APA_LAWS)
 def test_every_law_reaches_the_targets_with_the_brakes_respected(domain_id, design_file, law):
     outcome, c = run(domain_id, law, design_file=design_file if law != "ct" else "")
     stamps, q = c.series()
@@ -167,7 +167,7 @@ def test_ros_lockstep_run_equals_the_bare_loop_bit_for_bit(domain_id, design_fil
     _, c = run(domain_id, "h2hinf", "td1", design_file=design_file)
     law = load_law("h2hinf", str(design_file), 1e-3)
     sim = RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"])
-    bare = run_apa(sim, ApaExperiment(build_model("uarm2"), law.gains, law.robust),
+    bare = run_loop(sim, ApaExperiment(build_model("uarm2"), law.gains, law.robust),
                    lambda t: np.array([tau_d1(t) if t < 2.0 else 0.0, 0.0, 0.0]))
     stamps, q = c.series()
     assert len(stamps) == len(bare.time)

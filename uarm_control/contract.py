@@ -82,11 +82,21 @@ PLANT_MODES: tuple[str, ...] = (LOCKSTEP, REALTIME)
 COMPUTED_TORQUE = "ct"
 H2, HINF, H2HINF, MU = "h2", "hinf", "h2hinf", "mu"
 ROBUST_LAWS: tuple[str, ...] = (H2, HINF, H2HINF, MU)
-LAWS: tuple[str, ...] = (COMPUTED_TORQUE, *ROBUST_LAWS)
+#: Seed 001's nonlinear H∞ tracking law (Chen, Lee & Feng), for fully actuated models.
+CHEN_HINF = "chen_hinf"
+#: The seed-000 laws of the APA experiment.
+APA_LAWS: tuple[str, ...] = (COMPUTED_TORQUE, *ROBUST_LAWS)
+LAWS: tuple[str, ...] = (*APA_LAWS, CHEN_HINF)
 
-#: The ``profile`` values of the disturbance node (seed 000, eqs. 26–27).
+#: The seeds whose experiments ``design`` / ``study --seed`` run.
+SEED000, SEED001, SEED004 = "000", "001", "004"
+SEEDS: tuple[str, ...] = (SEED000, SEED001, SEED004)
+
+#: The ``profile`` values of the disturbance node: seed 000's eqs. 26–27, seed 001's square waves.
 NO_DISTURBANCE = "none"
-DISTURBANCE_PROFILES: tuple[str, ...] = (NO_DISTURBANCE, "td1", "td2")
+SQUARE = "square"
+SEED000_DISTURBANCE_PROFILES: tuple[str, ...] = (NO_DISTURBANCE, "td1", "td2")
+DISTURBANCE_PROFILES: tuple[str, ...] = (*SEED000_DISTURBANCE_PROFILES, SQUARE)
 
 #: Label prefix of a stamped disturbance: ``layout.dim[0].label = "stamp_ns=<plant stamp in ns>"``.
 DISTURBANCE_STAMP_PREFIX = "stamp_ns="

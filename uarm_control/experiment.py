@@ -9,7 +9,7 @@ compute, minus messaging) and what the benchmarks compare against.
 
 :class:`ExperimentParameters` holds the three nodes' parameters (each node's defaults, overlaid
 with what is given); :func:`build_experiment` makes the rig, law and disturbance from them;
-:func:`run_apa` runs them. The shipped params files are read by the harness
+:func:`run_loop` runs them. The shipped params files are read by the harness
 (:func:`uarm_control.harness.config.experiment_parameters`).
 """
 from __future__ import annotations
@@ -25,14 +25,15 @@ from .laws.disturbances import GatedDisturbance
 from .laws.parameters import (
     CONTROLLER_PARAMETERS,
     DISTURBANCE_PARAMETERS,
-    apa_experiment_from,
+    controller_experiment_from,
     gated_disturbance_from,
 )
+from .laws.tracking import TrackingExperiment
 from .models.base import FloatArray
 from .sim.parameters import MODEL_PARAMETER, plant_parameter_defaults, rig_from
 from .sim.rig import RigSimulator
 
-__all__ = ["ExperimentParameters", "Experiment", "ExperimentRun", "build_experiment", "run_apa", "run_without_ros"]
+__all__ = ["ExperimentParameters", "Experiment", "ExperimentRun", "build_experiment", "run_loop", "run_without_ros"]
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,7 @@ class Experiment:
     """The three parts of one run, ready to step."""
 
     sim: RigSimulator
-    controller: ApaExperiment
+    controller: ApaExperiment | TrackingExperiment
     disturbance: GatedDisturbance
 
 
@@ -74,13 +75,13 @@ def build_experiment(parameters: ExperimentParameters) -> Experiment:
     """
     plant, controller, disturbance = parameters.complete()
     sim = rig_from(plant)
-    return Experiment(sim, apa_experiment_from(controller), gated_disturbance_from(disturbance, sim.joint_names))
+    return Experiment(sim, controller_experiment_from(controller), gated_disturbance_from(disturbance, sim.joint_names))
 
 
 def run_without_ros(parameters: ExperimentParameters, duration: float | None = None) -> "ExperimentRun":
-    """:func:`build_experiment` then :func:`run_apa`: the run the nodes make in lockstep, without ROS."""
+    """:func:`build_experiment` then :func:`run_loop`: the run the nodes make in lockstep, without ROS."""
     parts = build_experiment(parameters)
-    return run_apa(parts.sim, parts.controller, parts.disturbance, duration)
+    return run_loop(parts.sim, parts.controller, parts.disturbance, duration)
 
 
 @dataclass
@@ -104,18 +105,19 @@ class ExperimentRun:
     final_targets: FloatArray = field(default_factory=lambda: np.zeros(3))
 
 
-def run_apa(sim: RigSimulator, experiment: ApaExperiment,
+def run_loop(sim: RigSimulator, experiment: ApaExperiment | TrackingExperiment,
             disturbance: Callable[[float], FloatArray] | None = None,
             duration: float | None = None) -> ExperimentRun:
-    """Run ``experiment`` on ``sim`` from its current state for ``duration`` s of plant time
-    (default: the schedule's ``final_time``); ``disturbance(t)`` gives the torque per joint."""
+    """Run ``experiment`` (the APA experiment or a tracking run) on ``sim`` from its current state
+    for ``duration`` s of plant time (default: the schedule's ``final_time``); ``disturbance(t)``
+    gives the torque per joint."""
     duration = experiment.schedule.final_time if duration is None else duration
     steps = round(duration / sim.period)
     n = sim.n
     rows = steps + 1
     run = ExperimentRun(np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n)), np.zeros((rows, n)),
                         np.zeros((rows, n)), np.zeros(rows, dtype=int), np.full((rows, n), np.nan),
-                        final_targets=np.array(experiment.targets))
+                        final_targets=np.array(getattr(experiment, "targets", np.full(n, np.nan))))
     pending: dict[str, bool] = {}
     names = list(sim.joint_names)
     m = sim.measurement()

@@ -8,6 +8,10 @@
    seed's values beside ours; write ``OUT/results.json``, ``OUT/report.md`` and the figures
    ``OUT/figures/*.png`` (Figs. 4–7 per run, and a comparison chart).
 
+``--seed 001``: seed 001's four Chen–Lee–Feng designs, Johansson's reference and the law on the
+UArm II in configuration AAA, through the nodes in lockstep → ``OUT/design.json``,
+``OUT/bags/<case>``, ``OUT/results.json`` (one record per run), ``OUT/figures`` (Figs. 2–9).
+
 Parameters of the nodes come from the shipped ``config/*.yaml`` (``--config DIR`` for others).
 """
 from __future__ import annotations
@@ -17,7 +21,10 @@ import os
 import sys
 from pathlib import Path
 
-from ..contract import DISTURBANCE_PROFILES, LAWS
+import numpy as np
+
+from ..contract import APA_LAWS, SEED000, SEED000_DISTURBANCE_PROFILES, SEED001
+from ..harness.seed001 import run_seed001
 from ..harness.study import MARKER, StudyOptions, prepare_output, run_study
 
 __all__ = ["build_parser", "main"]
@@ -27,12 +34,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="study", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="\n".join(__doc__.split("\n")[2:]))
+    p.add_argument("--seed", default=SEED000, choices=(SEED000, SEED001),
+                   help="000: the comparative study (default); 001: the Chen-Lee-Feng cases")
     p.add_argument("--output", default="results", help="output folder (default: results)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing output folder even if it is not a previous study's")
     p.add_argument("--design-file", help="reuse this design file instead of running the synthesis")
-    p.add_argument("--laws", nargs="+", default=list(LAWS), choices=LAWS)
-    p.add_argument("--disturbances", nargs="+", default=list(DISTURBANCE_PROFILES), choices=DISTURBANCE_PROFILES)
+    p.add_argument("--laws", nargs="+", default=list(APA_LAWS), choices=APA_LAWS)
+    p.add_argument("--disturbances", nargs="+", default=list(SEED000_DISTURBANCE_PROFILES),
+                   choices=SEED000_DISTURBANCE_PROFILES)
     p.add_argument("--storage", default="sqlite3", choices=("sqlite3", "mcap"))
     p.add_argument("--realtime", action="store_true",
                    help="separate processes in realtime mode instead of lockstep in this process")
@@ -83,6 +93,8 @@ def main(argv: list[str] | None = None) -> int:
         out = prepare_output(options.output, options.overwrite)
     except FileExistsError as error:
         raise SystemExit(f"study: {error}") from None
+    if args.seed == SEED001:
+        return _seed001(args, out, jobs)
     progress = Progress(len(options.laws) * len(options.disturbances), enabled=not args.no_progress)
 
     def done(record: dict) -> None:
@@ -101,6 +113,26 @@ def main(argv: list[str] | None = None) -> int:
     print(result.summary)
     print(f"wrote {out / MARKER}, {out / 'report.md'}, {len(result.runs)} bags in {out / 'bags'}"
           + (f", {len(result.figures)} figures in {out / 'figures'}" if result.figures else ""))
+    return 0
+
+
+def _seed001(args: argparse.Namespace, out: Path, jobs: int) -> int:
+    results = run_seed001(out, jobs=min(jobs, os.cpu_count() or 1), config=args.config,
+                          figures=not args.no_figures, log=lambda message: print(message, flush=True))
+    print()
+    print("| case | model | gamma | R | rms error (rad) | max error (rad) | steady rms (rad) | peak torque (N·m) |"
+          " E_tau (N·m·s) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in results["runs"]:
+        steady = "–" if r["steady_rms_error_rad"] is None else f"{r['steady_rms_error_rad']:.4f}"
+        gamma = "∞" if r["gamma"] is None else f"{r['gamma']:.3g}"
+        R = np.asarray(r["R"])
+        weight = f"{R[0, 0]:g} I" if np.array_equal(R, R[0, 0] * np.eye(len(R))) else "(ω_z M_0(0))⁻¹"
+        print(f"| {r['case']} | {r['model']} | {gamma} | {weight} | {r['rms_error_rad']:.4f} | "
+              f"{r['max_abs_error_rad']:.3f} | {steady} | {r['peak_torque']:.1f} | {r['E_tau']:.1f} |")
+    print(f"wrote {out / MARKER}, {out / 'design.json'}, {len(results['runs'])} bags in {out / 'bags'}"
+          + (f", {len(results['figures'])} figures in {out / 'figures'}" if results["figures"] else "")
+          + f" in {results['study']['wall_time_s']:.1f} s")
     return 0
 
 

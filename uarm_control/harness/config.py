@@ -8,12 +8,14 @@ from typing import Any
 
 import yaml
 
-from ..contract import COMPUTED_TORQUE, CONTROLLER_NODE, DISTURBANCE_NODE, PLANT_NODE
+from ..contract import CHEN2LINK, COMPUTED_TORQUE, CONTROLLER_NODE, DISTURBANCE_NODE, FLEXIBLE_JOINT, PLANT_NODE
 from ..experiment import ExperimentParameters
 
 PACKAGE = "uarm_control"
 #: params file of each node (``config/<file>``) and the node name it configures
 NODE_FILES = {PLANT_NODE: "plant.yaml", CONTROLLER_NODE: "controller.yaml", DISTURBANCE_NODE: "disturbance.yaml"}
+#: The plant's params file of each model other than the UArm II.
+MODEL_PLANT_FILES = {CHEN2LINK: "plant_chen2link.yaml", FLEXIBLE_JOINT: "plant_flexible_joint.yaml"}
 
 
 def config_dir() -> Path:
@@ -40,9 +42,10 @@ def config_dir() -> Path:
     raise FileNotFoundError(f"cannot find the {PACKAGE} config directory (ament index, {candidates})")
 
 
-def node_parameters(node: str, directory: Path | None = None) -> dict[str, Any]:
-    """The ``ros__parameters`` of ``node`` in its shipped params file."""
-    path = (directory or config_dir()) / NODE_FILES[node]
+def node_parameters(node: str, directory: Path | None = None, file: str | None = None) -> dict[str, Any]:
+    """The ``ros__parameters`` of ``node`` in its shipped params file (``file``: another file of
+    the config folder, e.g. ``plant_chen2link.yaml``)."""
+    path = (directory or config_dir()) / (file or NODE_FILES[node])
     data = yaml.safe_load(path.read_text())
     try:
         return dict(data[node]["ros__parameters"])

@@ -20,7 +20,12 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..atomic import atomic_path
-from ..contract import COMPUTED_TORQUE, DISTURBANCE_PROFILES, LAWS
+from ..contract import (
+    APA_LAWS,
+    COMPUTED_TORQUE,
+    NO_DISTURBANCE,
+    SEED000_DISTURBANCE_PROFILES,
+)
 from ..scoring import format_tables, load_run, score_run
 from ..scoring.bagdata import experiment_window
 from ..scoring.metrics import RunScore
@@ -47,8 +52,8 @@ class StudyOptions:
     output: Path = Path("results")
     overwrite: bool = False
     design_file: str | None = None
-    laws: tuple[str, ...] = LAWS
-    disturbances: tuple[str, ...] = DISTURBANCE_PROFILES
+    laws: tuple[str, ...] = APA_LAWS
+    disturbances: tuple[str, ...] = SEED000_DISTURBANCE_PROFILES
     storage: str = "sqlite3"
     realtime: bool = False
     config: Path | None = None
@@ -175,7 +180,7 @@ def run_all(options: StudyOptions, design: Callable[[], Path],
     each finished run.
     """
     combos = list(product(options.laws, options.disturbances))
-    final_time = float(experiment_parameters(COMPUTED_TORQUE, DISTURBANCE_PROFILES[0], "", options.config)
+    final_time = float(experiment_parameters(COMPUTED_TORQUE, NO_DISTURBANCE, "", options.config)
                        .complete()[1]["final_time"])
     results: dict[int, tuple[dict[str, Any], RunScore]] = {}
 

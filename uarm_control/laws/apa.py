@@ -144,6 +144,9 @@ class ApaExperiment:
     """
 
     JOINTS = UARM_JOINTS
+    #: The joints it answers for, and those whose brakes it switches.
+    joints = UARM_JOINTS
+    brake_joints = (J2, J3)
 
     def __init__(self, model: RobotModel, gains: Mapping[int, PdGains],
                  robust: Mapping[int, RobustController | None] | None = None,

@@ -18,8 +18,8 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from .. import seed000
-from ..contract import DISTURBANCE_PROFILES
+from .. import seed000, seed001
+from ..contract import DISTURBANCE_PROFILES, SQUARE
 
 T_D1 = seed000.T_D1
 T_D2 = seed000.T_D2
@@ -40,12 +40,20 @@ def tau_d2(t: float, t_d2: float = T_D2, mu: float = MU) -> float:
     return seed000.TAU_D2_AMPLITUDE * math.exp(-x * x / (2.0 * mu * mu)) * math.sin(seed000.TAU_D2_FREQUENCY * x)
 
 
+def square_wave(t: float, amplitude: float = seed001.SQUARE_WAVE_AMPLITUDE, period: float = seed001.SQUARE_WAVE_PERIOD) -> float:
+    """Seed 001's exogenous disturbance: ``±amplitude`` square wave of ``period``, ``+`` first, from t = 0."""
+    if t < 0.0:
+        return 0.0
+    return amplitude if (t % period) < 0.5 * period else -amplitude
+
+
 def no_disturbance(t: float) -> float:
     """The ``none`` profile: zero torque."""
     return 0.0
 
 
-PROFILES: dict[str, Callable[[float], float]] = dict(zip(DISTURBANCE_PROFILES, (no_disturbance, tau_d1, tau_d2)))
+PROFILES: dict[str, Callable[[float], float]] = dict(zip(DISTURBANCE_PROFILES, (no_disturbance, tau_d1, tau_d2,
+                                                                              square_wave)))
 
 
 def disturbance_profile(name: str) -> Callable[[float], float]:
@@ -58,10 +66,12 @@ def disturbance_profile(name: str) -> Callable[[float], float]:
 
 @dataclass(frozen=True)
 class GatedDisturbance:
-    """Profile ``profile`` on joint ``joint`` of ``joint_names`` while ``t − time_offset < active_until``.
+    """Profile ``profile`` on the joint(s) ``joint`` of ``joint_names`` while ``t − time_offset < active_until``.
 
-    The gate is plant time (the seed's "during the first control phase", 2.0 s), not the
+    ``joint`` names one joint or several, comma separated (seed 001 disturbs both). The gate is
+    plant time (seed 000's "during the first control phase", 2.0 s; ``inf`` for none), not the
     controller's phase topic, whose arrival order relative to the states is not deterministic.
+    ``square_amplitude`` and ``square_period`` shape the ``square`` profile (seed 001).
     """
 
     profile: str
@@ -69,26 +79,49 @@ class GatedDisturbance:
     joint_names: tuple[str, ...]
     active_until: float = seed000.DISTURBANCE_ACTIVE_UNTIL
     time_offset: float = 0.0
+    square_amplitude: float = seed001.SQUARE_WAVE_AMPLITUDE
+    square_period: float = seed001.SQUARE_WAVE_PERIOD
 
     def __post_init__(self) -> None:
         disturbance_profile(self.profile)  # raises on an unknown name
-        if self.joint not in self.joint_names:
-            raise ValueError(f"disturbance joint {self.joint!r} is not a joint of the model {list(self.joint_names)}")
-        if not math.isfinite(self.active_until) or not math.isfinite(self.time_offset):
-            raise ValueError("active_until and time_offset must be finite")
+        if not self.joints:
+            raise ValueError("the disturbance needs a joint")
+        for joint in self.joints:
+            if joint not in self.joint_names:
+                raise ValueError(f"disturbance joint {joint!r} is not a joint of the model {list(self.joint_names)}")
+        if math.isnan(self.active_until) or not math.isfinite(self.time_offset):
+            raise ValueError("active_until must be a number (inf: always on) and time_offset finite")
+        if not (math.isfinite(self.square_amplitude) and self.square_period > 0.0 and math.isfinite(self.square_period)):
+            raise ValueError(f"square_amplitude must be finite and square_period > 0, got "
+                             f"{self.square_amplitude}, {self.square_period}")
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        return tuple(part.strip() for part in self.joint.split(",") if part.strip())
 
     @property
     def joint_index(self) -> int:
-        return self.joint_names.index(self.joint)
+        """Index of the first disturbed joint."""
+        return self.joint_names.index(self.joints[0])
+
+    @property
+    def joint_indices(self) -> tuple[int, ...]:
+        return tuple(self.joint_names.index(joint) for joint in self.joints)
 
     def torque(self, local_time: float) -> float:
         """The scalar torque (N·m) at experiment time ``local_time`` (s) (0 once the gate closed)."""
-        return disturbance_profile(self.profile)(local_time) if local_time < self.active_until else 0.0
+        if not local_time < self.active_until:
+            return 0.0
+        if self.profile == SQUARE:
+            return square_wave(local_time, self.square_amplitude, self.square_period)
+        return disturbance_profile(self.profile)(local_time)
 
     def at(self, t: float) -> list[float]:
-        """Torque per joint (N·m) at plant time ``t`` (s): the profile on :attr:`joint`, zeros elsewhere."""
+        """Torque per joint (N·m) at plant time ``t`` (s): the profile on :attr:`joints`, zeros elsewhere."""
         values = [0.0] * len(self.joint_names)
-        values[self.joint_index] = self.torque(t - self.time_offset)
+        value = self.torque(t - self.time_offset)
+        for index in self.joint_indices:
+            values[index] = value
         return values
 
     __call__ = at

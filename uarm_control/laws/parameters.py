@@ -1,7 +1,7 @@
 """The controller's and the disturbance node's parameters, and the pure objects built from them.
 
-The node shells declare these specs and hand the values to :func:`apa_experiment_from` /
-:func:`gated_disturbance_from`; the ROS-free experiment (:mod:`uarm_control.experiment`) calls
+The node shells declare these specs and hand the values to :func:`controller_experiment_from`
+(the APA experiment of seed 000, or a tracking run with seed 001's law) / :func:`gated_disturbance_from`; the ROS-free experiment (:mod:`uarm_control.experiment`) calls
 the same functions on the same values (the shipped ``config/*.yaml`` over these defaults), so a
 ROS run and a ROS-free run build exactly the same law and disturbance.
 """
@@ -10,10 +10,14 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping, Sequence
 
-from .. import seed000
+import numpy as np
+
+from .. import seed000, seed001
 from ..contract import (
+    CHEN_HINF,
     COMPUTED_TORQUE,
     LAWS,
+    MODELS,
     NO_DISTURBANCE,
     REFERENCE,
     START_SERVICE,
@@ -22,12 +26,19 @@ from ..contract import (
     ParameterSpec,
 )
 from ..models import build_model
+from ..synthesis.robotic_hinf import load_design_case, robotic_hinf_design
 from .apa import ApaExperiment, ApaSchedule
 from .disturbances import GatedDisturbance
 from .robust import load_law
+from .tracking import QuinticMove, ReferenceModel, RoboticHinfLaw, TrackingExperiment
 
-__all__ = ["CONTROLLER_PARAMETERS", "DISTURBANCE_PARAMETERS", "TIME_ORIGINS", "control_period",
-           "apa_experiment_from", "gated_disturbance_from"]
+__all__ = ["CONTROLLER_PARAMETERS", "DISTURBANCE_PARAMETERS", "TIME_ORIGINS", "REFERENCES", "control_period",
+           "controller_experiment_from", "apa_experiment_from", "tracking_experiment_from",
+           "gated_disturbance_from"]
+
+#: ``reference`` values of ``law:=chen_hinf``: quintic moves to ``targets_deg``, or eq. 6 of seed 001.
+QUINTIC, REFERENCE_MODEL = "quintic", "reference_model"
+REFERENCES = (QUINTIC, REFERENCE_MODEL)
 
 CONTROLLER_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("law", COMPUTED_TORQUE, f"{', '.join(LAWS)} ({COMPUTED_TORQUE}: computed torque + PD)"),
@@ -46,20 +57,37 @@ CONTROLLER_PARAMETERS: tuple[ParameterSpec, ...] = (
                   f"start only once {REFERENCE} has this many subscribers (e.g. a recorder)"),
     ParameterSpec("hold_after_done", True,
                   "after final_time keep holding the targets; false: stop answering (a lockstep run ends at T_f)"),
+    # -- law chen_hinf (seed 001) on a fully actuated model ------------------------------------
+    ParameterSpec("model", UARM2, f"the controller's nominal model for {CHEN_HINF}: {', '.join(MODELS)}"),
+    ParameterSpec("design_case", "", f"{CHEN_HINF}: case of a seed-001 design file (design --seed 001); "
+                                     "'' = design from hinf_gamma, hinf_R, hinf_Q"),
+    ParameterSpec("hinf_gamma", math.inf, f"{CHEN_HINF}: attenuation level gamma (inf: Johansson's H2 law)"),
+    ParameterSpec("hinf_R", [0.04], f"{CHEN_HINF}: R: one value (r I), n values (diagonal) or n*n (row-major)"),
+    ParameterSpec("hinf_Q", [1.0], f"{CHEN_HINF}: diagonal of Q, 2n entries (one value: q I)"),
+    ParameterSpec("reference", QUINTIC, f"{CHEN_HINF}: {QUINTIC} (every joint from its start to targets_deg "
+                                        f"over move_duration) or {REFERENCE_MODEL} (seed 001, eq. 6)"),
+    ParameterSpec("move_duration", seed000.SWITCH_TIME, f"{CHEN_HINF}, {QUINTIC}: duration of the move (s)"),
+    ParameterSpec("reference_kp", [seed001.REFERENCE_KP], "eq. 6: diagonal of K_p"),
+    ParameterSpec("reference_kv", [seed001.REFERENCE_KV], "eq. 6: diagonal of K_v"),
+    ParameterSpec("reference_kr", [seed001.REFERENCE_KR], "eq. 6: diagonal of K_r"),
+    ParameterSpec("reference_r", list(seed001.REFERENCE_DRIVE), "eq. 6: the driving signal r"),
+    ParameterSpec("reference_q0", list(seed001.REFERENCE_INITIAL_POSITIONS), "eq. 6: q_r(0) (rad), at rest"),
 )
 
 #: ``time_origin`` values of the disturbance node.
 TIME_ORIGINS = ("plant", "experiment")
 
 DISTURBANCE_PARAMETERS: tuple[ParameterSpec, ...] = (
-    ParameterSpec("profile", NO_DISTURBANCE, "none, td1 (seed 000 eq. 26) or td2 (eq. 27)"),
-    ParameterSpec("joint", UARM_JOINTS[0], "joint the external torque acts on"),
+    ParameterSpec("profile", NO_DISTURBANCE, "none, td1 (seed 000 eq. 26), td2 (eq. 27) or square (seed 001)"),
+    ParameterSpec("joint", UARM_JOINTS[0], "joint(s) the external torque acts on, comma separated"),
     ParameterSpec("active_until", seed000.DISTURBANCE_ACTIVE_UNTIL,
                   "plant time (s) after which the disturbance is zero (end of phase 1)"),
     ParameterSpec("time_offset", 0.0, "plant time (s) of the experiment's t = 0 (time_origin plant)"),
     ParameterSpec("time_origin", TIME_ORIGINS[0],
                   "plant: t = plant time - time_offset (lockstep, plant reset to 0); experiment: t counts "
                   f"from the stamp of the controller's first {REFERENCE} (realtime)"),
+    ParameterSpec("square_amplitude", seed001.SQUARE_WAVE_AMPLITUDE, "square: amplitude (N m)"),
+    ParameterSpec("square_period", seed001.SQUARE_WAVE_PERIOD, "square: period (s), positive half first"),
 )
 
 
@@ -70,6 +98,76 @@ def control_period(values: Mapping[str, Any]) -> tuple[int, float]:
         raise ValueError(f"rate_hz must be a positive number, got {values['rate_hz']!r}")
     period_ns = round(1e9 / rate)
     return period_ns, period_ns * 1e-9
+
+
+def controller_experiment_from(values: Mapping[str, Any]) -> ApaExperiment | TrackingExperiment:
+    """What the controller node runs for the parameters ``values``: seed 000's APA experiment for
+    its laws, a tracking run for ``chen_hinf``."""
+    if values["law"] == CHEN_HINF:
+        return tracking_experiment_from(values)
+    return apa_experiment_from(values)
+
+
+def _diagonal(values: Sequence[float], n: int, name: str) -> list[float]:
+    entries = [float(x) for x in values]
+    if len(entries) == 1:
+        entries *= n
+    if len(entries) != n or not all(math.isfinite(x) for x in entries):
+        raise ValueError(f"{name} needs 1 or {n} finite values, got {list(values)}")
+    return entries
+
+
+def _matrix(values: Sequence[float], n: int, name: str) -> np.ndarray:
+    """An ``n x n`` matrix from 1 value (times I), ``n`` (diagonal) or ``n*n`` (row-major)."""
+    entries = [float(x) for x in values]
+    if len(entries) == n * n and n > 1:
+        if not all(math.isfinite(x) for x in entries):
+            raise ValueError(f"{name} must be finite, got {list(values)}")
+        return np.array(entries).reshape(n, n)
+    return np.diag(_diagonal(entries, n, name))
+
+
+def tracking_experiment_from(values: Mapping[str, Any]) -> TrackingExperiment:
+    """``law:=chen_hinf``: seed 001's law on the nominal ``model`` (every joint active), tracking
+    quintic moves or the reference model of eq. 6 until ``final_time``.
+
+    Raises
+    ------
+    ValueError
+        A parameter that makes no experiment (RoboticHinfError for the design's conditions).
+    """
+    model = build_model(values["model"])
+    n = model.n
+    _, period = control_period(values)
+    if values["design_case"]:
+        if not values["design_file"]:
+            raise ValueError("design_case needs design_file (design --seed 001 --json PATH)")
+        design = load_design_case(values["design_file"], values["design_case"])
+    else:
+        design = robotic_hinf_design(float(values["hinf_gamma"]), _matrix(values["hinf_R"], n, "hinf_R"),
+                                     Q=np.diag(_diagonal(values["hinf_Q"], 2 * n, "hinf_Q")))
+    law = RoboticHinfLaw(model, design)
+    if values["reference"] == QUINTIC:
+        targets = [math.radians(x) for x in values["targets_deg"]]
+        if len(targets) != n:
+            raise ValueError(f"targets_deg needs {n} angles for model {values['model']}, got {values['targets_deg']}")
+        duration = float(values["move_duration"])
+        if not (duration > 0.0 and math.isfinite(duration)):
+            raise ValueError(f"move_duration must be a positive number, got {values['move_duration']}")
+
+        def reference(q0, qd0):
+            return QuinticMove(q0, targets, duration, qd0)
+    elif values["reference"] == REFERENCE_MODEL:
+        gains = [np.diag(_diagonal(values[k], n, k)) for k in ("reference_kp", "reference_kv", "reference_kr")]
+        drive = _diagonal(values["reference_r"], n, "reference_r")
+        start = _diagonal(values["reference_q0"], n, "reference_q0")
+        ReferenceModel(*gains, drive, start, period=period)  # checked now, not at the first state
+
+        def reference(q0, qd0):
+            return ReferenceModel(*gains, drive, start, period=period)
+    else:
+        raise ValueError(f"reference must be one of {REFERENCES}, got {values['reference']!r}")
+    return TrackingExperiment(model, law, reference, float(values["final_time"]), period)
 
 
 def apa_experiment_from(values: Mapping[str, Any]) -> ApaExperiment:
@@ -99,4 +197,5 @@ def gated_disturbance_from(values: Mapping[str, Any], joint_names: Sequence[str]
     if values["time_origin"] not in TIME_ORIGINS:
         raise ValueError(f"time_origin must be one of {TIME_ORIGINS}, got {values['time_origin']!r}")
     return GatedDisturbance(values["profile"], values["joint"], tuple(joint_names),
-                            float(values["active_until"]), float(values["time_offset"]))
+                            float(values["active_until"]), float(values["time_offset"]),
+                            float(values["square_amplitude"]), float(values["square_period"]))

@@ -15,7 +15,7 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from .. import seed000
-from ..contract import COMPUTED_TORQUE, LAWS
+from ..contract import APA_LAWS, COMPUTED_TORQUE
 from ..models.base import FloatArray
 from ..synthesis.design_file import (
     DiscreteController,
@@ -98,8 +98,8 @@ def load_law(law: str, design_file: str, period: float, kv_phase1: float | None 
     DesignFileError
         The design file is unreadable, lacks the law, or was discretized at another period.
     """
-    if law not in LAWS:
-        raise ValueError(f"unknown law {law!r}; known laws: {', '.join(LAWS)}")
+    if law not in APA_LAWS:
+        raise ValueError(f"unknown law {law!r} for the APA experiment; known: {', '.join(APA_LAWS)}")
     no_robust: dict[int, RobustController | None] = {phase: None for phase in PHASES}
     if not design_file:
         if law != COMPUTED_TORQUE:

@@ -15,17 +15,17 @@ from __future__ import annotations
 
 import math
 
+from .. import seed001
 from ..contract import CHEN2LINK_JOINTS
 from .planar_chain import LinkParameters, PlanarChain, with_tip_payload
 
-NOMINAL_LINKS = (
-    LinkParameters(mass=1.0, inertia=0.0, length=1.0, com=1.0),
-    LinkParameters(mass=10.0, inertia=0.0, length=1.0, com=1.0),
-)
+#: Seed 001, section 4 (:data:`uarm_control.seed001.LINKS`).
+NOMINAL_LINKS = tuple(LinkParameters(mass=m, inertia=inertia, length=length, com=com)
+                      for m, inertia, length, com in seed001.LINKS)
 JOINT_NAMES = CHEN2LINK_JOINTS
-GRAVITY = 9.8
+GRAVITY = seed001.GRAVITY
 #: The seed's load change from 10 kg to 5 kg, as a tip payload of the true plant.
-DEFAULT_PAYLOAD = -5.0
+DEFAULT_PAYLOAD = seed001.LOAD_CHANGE
 #: Seed 001 states no torque limit; 1000 N·m never binds for this arm (gravity torques ~110 N·m).
 TORQUE_LIMIT = (1000.0, 1000.0)
 

@@ -40,12 +40,11 @@ from ..contract import (
     PHASE,
     REFERENCE,
     START_SERVICE,
-    UARM_JOINTS,
     Phase,
     brake_service,
 )
-from ..laws.apa import ApaExperiment, ControlOutput, Stage
-from ..laws.parameters import CONTROLLER_PARAMETERS, apa_experiment_from
+from ..laws.apa import ControlOutput
+from ..laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
 from ..sim.lockstep import ActuatorStatus, StampGate, requests_registered
 from .common import (
     LATCHED_QOS,
@@ -68,7 +67,7 @@ class ControllerNode(ContractNode):
         super().__init__(NODE_NAME, **node_options)
         p = declare_parameters(self, CONTROLLER_PARAMETERS)
         self.law: str = p["law"]
-        self.experiment = apa_experiment_from(p)
+        self.experiment = controller_experiment_from(p)
         self.autostart = bool(p["autostart"])
         self.hold_after_done = bool(p["hold_after_done"])
         self.start_after_subscribers = int(p["start_after_subscribers"])
@@ -89,7 +88,7 @@ class ControllerNode(ContractNode):
         self._phase_pub = self.create_publisher(UInt8, PHASE, LATCHED_QOS)
         self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS)
         self.create_subscription(JointState, ACTUATORS, self._on_actuators, LATCHED_QOS)
-        self._brake_clients = {j: self.create_client(SetBool, brake_service(j)) for j in UARM_JOINTS[1:]}
+        self._brake_clients = {j: self.create_client(SetBool, brake_service(j)) for j in self.experiment.brake_joints}
         self.create_service(Trigger, START_SERVICE, self._on_start)
         self.create_timer(0.01, self._poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._command = Float64MultiArray()
@@ -102,7 +101,7 @@ class ControllerNode(ContractNode):
 
     # -- inputs -----------------------------------------------------------------------------------
     def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        if self.experiment.stage is not Stage.IDLE:
+        if self.experiment.phase != Phase.IDLE:
             response.success, response.message = False, f"already running (phase {int(self.experiment.phase)})"
         else:
             self._start_requested = True
@@ -123,7 +122,7 @@ class ControllerNode(ContractNode):
         self._last_stamp_ns = stamp
         if not self._start_requested:
             return  # idle: no answer, a lockstep plant waits
-        if self.experiment.stage is Stage.IDLE and not self._ready_to_start():
+        if self.experiment.phase == Phase.IDLE and not self._ready_to_start():
             self.gate.forget()  # answer this stamp when it comes again (lockstep re-publishes it)
             return
         self._waiting = msg
@@ -191,9 +190,9 @@ class ControllerNode(ContractNode):
         if self._names != list(msg.name):
             self._names = list(msg.name)
             try:
-                self._index = [self._names.index(j) for j in ApaExperiment.JOINTS]
+                self._index = [self._names.index(j) for j in self.experiment.joints]
             except ValueError:
-                self.get_logger().error(f"{JOINT_STATES} names {self._names} lack the UArm II joints",
+                self.get_logger().error(f"{JOINT_STATES} names {self._names} lack the joints {self.experiment.joints}",
                                         throttle_duration_sec=5.0)
                 self._waiting = None
                 return

@@ -43,7 +43,7 @@ class DisturbanceNode(ContractNode):
         self.parameters = declare_parameters(self, DISTURBANCE_PARAMETERS)
         p = self.parameters
         # checked now (profile, time_origin, active_until); the joint once the plant's names are known
-        self.disturbance: GatedDisturbance = gated_disturbance_from(p, [p["joint"]])
+        self.disturbance: GatedDisturbance = gated_disturbance_from(p, [j.strip() for j in p["joint"].split(",")])
         self.profile_name: str = p["profile"]
         self.joint: str = p["joint"]
         self.experiment_time = p["time_origin"] == TIME_ORIGINS[1]
@@ -69,8 +69,9 @@ class DisturbanceNode(ContractNode):
             return self.disturbance.at(stamp_ns * 1e-9)
         values = [0.0] * len(self.disturbance.joint_names)
         if self._experiment_start_ns is not None:  # else the experiment has not started
-            values[self.disturbance.joint_index] = self.disturbance.torque(
-                stamp_ns * 1e-9 - self._experiment_start_ns * 1e-9)
+            value = self.disturbance.torque(stamp_ns * 1e-9 - self._experiment_start_ns * 1e-9)
+            for index in self.disturbance.joint_indices:
+                values[index] = value
         return values
 
     def _on_state(self, msg: JointState) -> None:

@@ -48,6 +48,8 @@ class RunData:
         The bag's ``custom_data`` (``controller``, ``disturbance``, ...).
     unmatched_references
         Reference stamps with no joint state of the same stamp (ignored).
+    velocity
+        Measured velocity (rad/s), shape ``(N, n)`` (as the rig reports it).
     """
 
     bag: str
@@ -59,6 +61,7 @@ class RunData:
     phases: list[tuple[int, int]] = field(default_factory=list)
     custom_data: dict[str, str] = field(default_factory=dict)
     unmatched_references: int = 0
+    velocity: np.ndarray | None = None
 
     @property
     def controller(self) -> str | None:
@@ -91,6 +94,11 @@ def _vector(values: object, n: int, what: str, bag: str, stamp: int) -> np.ndarr
     if not np.all(np.isfinite(array)):
         raise BagError(f"{bag}: {what} at stamp {stamp} ns has non-finite entries {array.tolist()}")
     return array
+
+
+def _optional_vector(values: object, n: int, what: str, bag: str, stamp: int) -> np.ndarray:
+    """:func:`_vector`, or NaNs where the message leaves the field empty (JointState allows it)."""
+    return np.full(n, np.nan) if len(values) == 0 else _vector(values, n, what, bag, stamp)  # type: ignore[arg-type]
 
 
 def _stamp(msg: object) -> int:
@@ -142,7 +150,7 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:
                            f"{' and plot' if need_phase else ''}); recorded topics: "
                            f"{sorted({c.topic for c in reader.connections if c.msgcount})}")
         wanted = [c for c in reader.connections if c.topic in needed]
-        states: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        states: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         references: dict[int, tuple[list[str], np.ndarray]] = {}
         phases: list[tuple[int, int]] = []
         arrivals: list[tuple[int, int]] = []  # (bag timestamp, stamp) of every joint state
@@ -159,11 +167,12 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:
                                    f"{joint_names} -> {names}")
                 n = len(names)
                 sample = (_vector(msg.position, n, f"{JOINT_STATES.name} position", name, stamp),  # type: ignore[attr-defined]
-                          _vector(msg.effort, n, f"{JOINT_STATES.name} effort", name, stamp))  # type: ignore[attr-defined]
+                          _vector(msg.effort, n, f"{JOINT_STATES.name} effort", name, stamp),  # type: ignore[attr-defined]
+                          _optional_vector(msg.velocity, n, f"{JOINT_STATES.name} velocity", name, stamp))  # type: ignore[attr-defined]
                 arrivals.append((timestamp, stamp))
                 previous = states.setdefault(stamp, sample)
-                if previous is not sample and not (np.array_equal(previous[0], sample[0])
-                                                   and np.array_equal(previous[1], sample[1])):
+                if previous is not sample and not all(np.array_equal(a, b, equal_nan=True)
+                                                      for a, b in zip(previous, sample)):
                     raise BagError(f"{name}: two different {JOINT_STATES.name} with stamp {stamp} ns: the bag holds "
                                    f"more than one run (a {RESET_SERVICE} restarts the stamps); record one bag per run")
             elif connection.topic == REFERENCE.name:
@@ -212,7 +221,7 @@ def receive_to_plant_time(events: list[tuple[int, int]],
     return placed
 
 
-def _on_grid(name: str, joint_names: list[str], states: dict[int, tuple[np.ndarray, np.ndarray]],
+def _on_grid(name: str, joint_names: list[str], states: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]],
              references: dict[int, tuple[list[str], np.ndarray]], phases: list[tuple[int, int]],
              custom: dict[str, str]) -> RunData:
     stamps = np.array(sorted(states), dtype=np.int64)
@@ -221,6 +230,7 @@ def _on_grid(name: str, joint_names: list[str], states: dict[int, tuple[np.ndarr
     index = {int(s): k for k, s in enumerate(stamps)}
     position = np.array([states[int(s)][0] for s in stamps])
     effort = np.array([states[int(s)][1] for s in stamps])
+    velocity = np.array([states[int(s)][2] for s in stamps])
     reference = np.full_like(position, np.nan)
     column = {joint: j for j, joint in enumerate(joint_names)}
     unmatched = 0
@@ -235,7 +245,7 @@ def _on_grid(name: str, joint_names: list[str], states: dict[int, tuple[np.ndarr
                                f"not a joint of {JOINT_STATES.name} {joint_names}")
             reference[k, column[joint]] = value
     phases.sort(key=lambda item: item[0])
-    return RunData(name, joint_names, stamps, position, effort, reference, phases, custom, unmatched)
+    return RunData(name, joint_names, stamps, position, effort, reference, phases, custom, unmatched, velocity)
 
 
 def experiment_window(run: RunData) -> RunData:
@@ -263,4 +273,5 @@ def experiment_window(run: RunData) -> RunData:
     before = [(t, p) for t, p in run.phases if t < first]
     phases = ([(first, before[-1][1])] if before else []) + [(t, p) for t, p in run.phases if first <= t <= last]
     return replace(run, stamps_ns=run.stamps_ns[window], position=run.position[window],
-                   effort=run.effort[window], reference=run.reference[window], phases=phases)
+                   effort=run.effort[window], reference=run.reference[window], phases=phases,
+                   velocity=None if run.velocity is None else run.velocity[window])
