@@ -86,3 +86,18 @@ def test_the_design_file_round_trips_and_refuses_tampering(tmp_path):
     (tmp_path / "other.json").write_text(json.dumps({"format": "uarm_control-design", "phases": {}}))
     with pytest.raises(RoboticHinfError, match="not a seed-001 design file"):
         load_design_case(tmp_path / "other.json", "case1")
+
+
+def test_design_seed_001_writes_the_cases(tmp_path):
+    from uarm_control.cli.design import main as design
+
+    path = tmp_path / "d.json"
+    assert design(["--seed", "001", "--json", str(path), "-q"]) == 0
+    data = json.loads(path.read_text())
+    assert data["seed"] == "001" and data["method"] == "chen_hinf"
+    assert set(data["cases"]) == {"case1", "case2", "case3", "case4", "johansson"}
+    for case, gamma, r in seed001.CASES:
+        entry = data["cases"][case]
+        assert entry["R"] == (r * np.eye(2)).tolist() and entry["Q"] == np.eye(4).tolist()
+        assert entry["residual_eq43"] < 1e-9 and entry["K"] == np.eye(2).tolist()
+        assert (entry["gamma"] is None) == math.isinf(gamma)

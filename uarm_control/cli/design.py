@@ -7,14 +7,19 @@ Examples
 ``design --json out/design.json --report docs/design.md --figures docs/figures``
     also the sensitivity studies, the PNG figures and the report (regenerates docs/design.md).
 ``python -m uarm_control.cli.design --json d.json --dt 0.002 --methods hinf mu``
+``design --seed 001 --json out/design_001.json``
+    seed 001's four Chen–Lee–Feng cases and Johansson's reference (γ, R, Q, R1, T0, K, residual).
 """
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import sys
 import time
 
+from ..atomic import atomic_path
+from ..contract import SEED000, SEED001
 from ..synthesis.bounded import SynthesisTimeout, WorkerError
 from ..synthesis.design_file import DesignFileError, design_to_dict, write_design_file
 from ..synthesis.hinf import IllPosedPlantError
@@ -23,6 +28,7 @@ from ..synthesis.options import DesignOptions
 from ..synthesis.pipeline import METHODS, design_all
 from ..synthesis.report import make_figures, render_report, sensitivity_studies
 from ..synthesis.riccati import RiccatiError
+from ..synthesis.robotic_hinf import RoboticHinfError, design_file_content, seed001_designs
 
 __all__ = ["main", "build_parser"]
 
@@ -33,6 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="\n".join(__doc__.split("\n")[2:]))
     p.add_argument("--json", required=True, metavar="PATH", help="design file to write")
+    p.add_argument("--seed", default=SEED000, choices=(SEED000, SEED001),
+                   help="000: the robust controllers of seed 000 (default); 001: the Chen-Lee-Feng cases")
     p.add_argument("--dt", type=float, default=1e-3, help="control period in s (default 1e-3)")
     p.add_argument("--phases", type=int, nargs="+", default=[1, 2], choices=[1, 2])
     p.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
@@ -65,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
         if not args.quiet:
             print(msg, flush=True)
 
+    if args.seed == SEED001:
+        return _seed001(args.json, log)
     if args.dt <= 0:
         print("design: error: --dt must be positive", file=sys.stderr)
         return 2
@@ -100,6 +110,23 @@ def main(argv: list[str] | None = None) -> int:
             WorkerError, DesignFileError, OSError) as exc:
         print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
+    return 0
+
+
+def _seed001(path: str, log) -> int:
+    t0 = time.perf_counter()
+    try:
+        designs = seed001_designs()
+        content = design_file_content(designs)
+        with atomic_path(path) as tmp:
+            tmp.write_text(json.dumps(content, indent=2) + "\n")
+    except (RoboticHinfError, OSError) as exc:
+        print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    for case, design in designs.items():
+        log(f"{case:<10s} gamma {design.gamma:g}, R {design.R[0, 0]:g} I: T11 = T12 = {design.T0[0, 0]:.6f} I, "
+            f"residual of eq. 43 {design.residual:.1e}")
+    log(f"wrote {path} ({len(designs)} cases in {time.perf_counter() - t0:.3f} s)")
     return 0
 
 
