@@ -68,8 +68,8 @@ def _environment() -> dict[str, str]:
     env = dict(os.environ)
     env["PATH"] = f"{_venv_bin('python').parent}{os.pathsep}{env.get('PATH', '')}"
     env["VIRTUAL_ENV"] = str(VENV)
-    # Never talk to the network: every node of this project discovers peers on this host only.
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    # Never talk to the network: every entry point restricts DDS to this host itself
+    # (uarm_control/network.py; UARM_NETWORK=open lifts it).
     env.pop("PYTHONHOME", None)
     return env
 

@@ -68,6 +68,7 @@ from uarm_control.harness.inprocess import (
     run_experiment,
 )
 from uarm_control.harness.processes import NodeProcesses
+from uarm_control.network import localhost_only
 from uarm_control.nodes.common import (
     LATCHED_QOS,
     RELIABLE_QOS,
@@ -351,7 +352,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     repeats = 1 if args.quick else args.repeats
     rt_seconds = 5.0 if args.quick else args.realtime_seconds
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    localhost_only()
 
     result: dict[str, Any] = {"machine": machine(), "repeats": repeats,
                               "date": time.strftime("%Y-%m-%d %H:%M:%S %Z")}

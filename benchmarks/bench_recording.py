@@ -38,7 +38,7 @@ from uarm_control.contract import (
     RECORDER_NODE,
     REFERENCE,
     UARM_JOINTS,
-    disturbance_stamp_label,
+    array_stamp_label,
 )
 from uarm_control.harness.demo import TARGETS_DEG
 from uarm_control.harness.domain import private_domain
@@ -64,7 +64,7 @@ def lockstep_mix(steps: int) -> list[tuple[str, bytes]]:
                 (JOINT_STATES, joint_state(stamp, NAMES, [k * 1e-4, 0.1, 0.0], [0.0] * 3, [0.1, 0.0, 0.2])),
                 (COMMANDS, float_array([0.1, 0.0, 0.2])),
                 (REFERENCE, joint_state(stamp, NAMES[1:2], [0.3], [0.0])),
-                (DISTURBANCE, float_array([0.2, 0.0, 0.0], disturbance_stamp_label(stamp)))]
+                (DISTURBANCE, float_array([0.2, 0.0, 0.0], array_stamp_label(stamp)))]
         if k == 2500:
             out.append((PHASE, phase(2)))
     return out
@@ -96,7 +96,7 @@ def bench_core(directory: Path, steps: int = 5000) -> dict:
 
 
 def _env(domain: int) -> dict:
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain))
 
 
 def _pd_demo(domain: int, duration: float) -> dict:

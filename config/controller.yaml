@@ -15,3 +15,5 @@ uarm_controller:
     coupling_floor: 0.02         # kg m^2, guard on |M_21| in phase 1
     start_after_subscribers: 0   # start only once this many nodes listen to the reference
     hold_after_done: true
+    state_timeout: 1.0           # s wall: no plant state for this long while running -> fault (phase 255)
+    brake_answer_timeout: 10.0   # s wall: a brake call unanswered this long -> fault

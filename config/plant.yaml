@@ -22,7 +22,10 @@ uarm_plant:
     velocity_cutoff_hz: 100.0
     brake_engage_delay: 0.015     # s
     brake_release_delay: 0.010    # s
-    watchdog_timeout: 0.1         # s (realtime mode)
+    max_velocity: 100.0           # rad/s: emergency stop beyond (a runaway); /uarm/reset clears it
+    max_disturbance: 100.0        # N m: a disturbance entry beyond is rejected as malformed
+    max_command_ratio: 10.0       # a command entry beyond 10 x the torque limit is rejected (below: saturated)
+    watchdog_timeout: 0.05        # s (realtime mode): zero torque and every brake engaged after this silence
     republish_period: 0.1         # s wall (lockstep)
     service_timeout: 5.0          # s wall
     gil_switch_interval: 0.0001   # s (realtime: the stepping thread gets the interpreter back quickly)

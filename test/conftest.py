@@ -10,10 +10,12 @@ import os
 import pytest
 
 from uarm_control.harness.domain import private_domain
+from uarm_control.network import localhost_only
 
-# Must be set before any rclpy context is initialised: discovery stays on this host.
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# Must be set before any rclpy context is initialised: DDS stays on this host (uarm_control.network).
 os.environ.pop("ROS_STATIC_PEERS", None)
+os.environ.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+localhost_only()
 
 
 @pytest.fixture

@@ -21,12 +21,12 @@ NODES = [contract.PLANT_NODE, contract.PLANT_SERVICES_NODE, contract.CONTROLLER_
          contract.RECORDER_NODE]
 #: values compared whole (a short word such as "none" or "ct" may be part of other strings)
 VALUES = [*contract.LAWS, *contract.DISTURBANCE_PROFILES, *contract.UARM_JOINTS, *contract.PLANT_MODES,
-          *contract.MODELS, contract.DISTURBANCE_STAMP_PREFIX]
+          *contract.MODELS, contract.ARRAY_STAMP_PREFIX]
 #: a line that says why its literal is not the contract's name (e.g. the English word "none")
 ALLOW = "# not a contract name:"
 #: names searched inside every string (they cannot occur by accident)
 PATTERNS = [re.compile(rf"(?<![\w/]){re.escape(name)}(?![\w/])") for name in TOPICS + NODES + [
-    contract.RESET_SERVICE, contract.START_SERVICE, contract.DISTURBANCE_STAMP_PREFIX]]
+    contract.RESET_SERVICE, contract.START_SERVICE, contract.ARRAY_STAMP_PREFIX]]
 PATTERNS.append(re.compile(r"/uarm/joint\d/(brake|motor)"))
 
 #: the modules that define the names, and the seed's own data (its tables are keyed by them)
@@ -99,8 +99,8 @@ def test_every_name_is_documented(document):
         assert msgtype.replace("/msg/", "/") in text or msgtype in text, msgtype
 
 
-def test_disturbance_stamp_label_round_trip():
-    assert contract.disturbance_stamp_label(5_000_000) == "stamp_ns=5000000"  # the wire format (README)
-    assert contract.parse_disturbance_stamp_label("stamp_ns=5000000") == 5_000_000
+def test_array_stamp_label_round_trip():
+    assert contract.array_stamp_label(5_000_000) == "stamp_ns=5000000"  # the wire format (README)
+    assert contract.parse_array_stamp_label("stamp_ns=5000000") == 5_000_000
     for label in ("", "stamp_ns=", "stamp_ns=12x", "x=5"):
-        assert contract.parse_disturbance_stamp_label(label) is None
+        assert contract.parse_array_stamp_label(label) is None

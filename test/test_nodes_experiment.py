@@ -23,7 +23,7 @@ from uarm_control.models import build_model
 from uarm_control.nodes.common import (
     LATCHED_QOS,
     RELIABLE_QOS,
-    disturbance_stamp,
+    array_stamp,
     ns_from_stamp,
 )
 from uarm_control.sim.config import RigConfig
@@ -111,7 +111,7 @@ def test_every_disturbance_sample_equals_the_formula_at_its_time(domain_id, prof
     assert len(c.disturbances) >= 5001
     stamps = set()
     for msg in c.disturbances:
-        stamp = disturbance_stamp(msg)
+        stamp = array_stamp(msg)
         t = stamp * 1e-9
         expected = formula(t) if t < 2.0 else 0.0
         assert msg.data[0] == expected and msg.data[1] == 0.0 and msg.data[2] == 0.0
@@ -133,7 +133,7 @@ def test_two_identical_lockstep_runs_give_identical_joint_states(domain_id, desi
 def _process(name, domain_id, *args):
     exe = Path(sys.executable).parent / name
     assert exe.exists(), f"{name} is not installed next to {sys.executable}"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     return subprocess.Popen([str(exe), "--ros-args", *args], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
 

@@ -24,7 +24,7 @@ from uarm_control.contract import (
     brake_service,
     motor_service,
 )
-from uarm_control.nodes.common import RELIABLE_QOS, disturbance_message, ns_from_stamp
+from uarm_control.nodes.common import RELIABLE_QOS, stamped_array, ns_from_stamp
 from uarm_control.nodes.plant import PlantNode
 from uarm_control.sim.config import RigConfig
 from uarm_control.sim.lockstep import StampGate
@@ -224,7 +224,7 @@ class LateDisturbance(Node):
         if self.gate.first_time(stamp):
             value = self.formula(stamp * 1e-9)
             self.sent[stamp] = value
-            self.pending.append((time.monotonic() + 0.005, disturbance_message(value, stamp)))
+            self.pending.append((time.monotonic() + 0.005, stamped_array(value, stamp)))
 
     def _flush(self):
         while self.pending and self.pending[0][0] <= time.monotonic():

@@ -22,7 +22,7 @@ from uarm_control.contract import (
     motor_service,
 )
 from uarm_control.harness.processes import stop_process
-from uarm_control.nodes.common import RELIABLE_QOS, disturbance_message, ns_from_stamp
+from uarm_control.nodes.common import RELIABLE_QOS, stamped_array, ns_from_stamp
 from uarm_control.sim.parameters import plant_parameter_specs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,7 +44,7 @@ def harness(ros_context):
 
 
 def start_plant(domain_id: int, *ros_args: str) -> subprocess.Popen:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     return subprocess.Popen([str(console_script("plant_sim")), "--ros-args", *ros_args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
@@ -70,7 +70,7 @@ def test_plant_sim_process_answers_every_topic_and_service(domain_id, harness):
 
         # an unstamped disturbance on joint 2 is applied and held: the passive joint starts to move
         q2 = last.position[1]
-        disturbance.publish(disturbance_message([0.0, 0.3, 0.0]))
+        disturbance.publish(stamped_array([0.0, 0.3, 0.0]))
         n = len(probe.states)
         assert harness.spin_until(lambda: len(probe.states) > n + 200, 30)
         assert abs(probe.states[-1].position[1] - q2) > 1e-3

@@ -27,12 +27,12 @@ from uarm_control.contract import (
     CLOCK,
     COMMANDS,
     DISTURBANCE,
-    DISTURBANCE_STAMP_PREFIX,
+    ARRAY_STAMP_PREFIX,
     JOINT_STATES,
     PHASE,
     REFERENCE,
 )
-from uarm_control.nodes.common import LATCHED_QOS, disturbance_message, stamp_from_ns
+from uarm_control.nodes.common import LATCHED_QOS, stamped_array, stamp_from_ns
 from uarm_control.nodes.recorder import RecorderNode, drain
 from uarm_control.recording import STATE_KEY, WORK_DIR, RecordingError
 
@@ -118,14 +118,14 @@ def test_in_process_recorder_stamps_and_passes_bytes_through(harness, tmp_path):
         step = [(pubs.clock, Clock(clock=stamp_from_ns(stamp)), "/clock"), (pubs.states, state(k), JOINT_STATES),
                 (pubs.references, reference(k), REFERENCE),
                 (pubs.commands, Float64MultiArray(data=[0.1, 0.0, 0.2]), COMMANDS),
-                (pubs.disturbances, disturbance_message([0.3, 0.0, 0.0], stamp), DISTURBANCE)]
+                (pubs.disturbances, stamped_array([0.3, 0.0, 0.0], stamp), DISTURBANCE)]
         for publisher, msg, topic in step:
             target = recorder.received + 1
             publisher.publish(msg)
             expected.append((topic, stamp, msg))
             assert harness.spin_until(lambda: recorder.received >= target, 10), f"{topic} #{k} not received"
     bad = Float64MultiArray(data=[0.3, 0.0, 0.0])
-    bad.layout.dim = [MultiArrayDimension(label=DISTURBANCE_STAMP_PREFIX + "soon", size=3, stride=3)]
+    bad.layout.dim = [MultiArrayDimension(label=ARRAY_STAMP_PREFIX + "soon", size=3, stride=3)]
     target = recorder.received + 1
     pubs.disturbances.publish(bad)  # an unreadable stamp: recorded at the latest plant time, node lives
     assert harness.spin_until(lambda: recorder.received >= target, 10)
@@ -230,7 +230,7 @@ def test_bad_parameters_are_refused(ros_context, tmp_path):
 
 # -- as its own process -------------------------------------------------------------------------------
 def start_recorder(domain_id: int, *params: str) -> subprocess.Popen:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     args = [str(console_script("recorder")), "--ros-args"]
     for param in params:
         args += ["-p", param]

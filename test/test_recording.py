@@ -62,7 +62,7 @@ def test_stamps_read_from_cdr_bytes_of_rclpy_messages():
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from uarm_control.nodes.common import disturbance_message
+    from uarm_control.nodes.common import stamped_array
 
     state = JointState()
     state.header.stamp.sec, state.header.stamp.nanosec = 12, 345_678_901
@@ -71,9 +71,9 @@ def test_stamps_read_from_cdr_bytes_of_rclpy_messages():
     tick = Clock()
     tick.clock.sec, tick.clock.nanosec = 3, 7
     assert leading_time_ns(serialize_message(tick)) == 3_000_000_007
-    message = disturbance_message([0.5, 0.0, 0.0], 1_234_000_000)
-    assert label_stamp_ns(serialize_message(message), contract.DISTURBANCE_STAMP_PREFIX) == 1_234_000_000
-    assert multiarray_first_label(serialize_message(disturbance_message([0.0]))) is None
+    message = stamped_array([0.5, 0.0, 0.0], 1_234_000_000)
+    assert label_stamp_ns(serialize_message(message), contract.ARRAY_STAMP_PREFIX) == 1_234_000_000
+    assert multiarray_first_label(serialize_message(stamped_array([0.0]))) is None
 
 
 def test_big_endian_cdr_is_read_too():
@@ -91,13 +91,13 @@ def test_malformed_stamps_raise(data):
 
 
 @pytest.mark.parametrize("data", [
-    float_array([1.0], contract.DISTURBANCE_STAMP_PREFIX + "12x"), float_array([1.0], contract.DISTURBANCE_STAMP_PREFIX + "-5"),
+    float_array([1.0], contract.ARRAY_STAMP_PREFIX + "12x"), float_array([1.0], contract.ARRAY_STAMP_PREFIX + "-5"),
     b"\x00\x01\x00\x00" + struct.pack("<II", 1, 500) + b"abc",  # label longer than the message
     b"\x00\x01\x00\x00" + struct.pack("<II", 1, 3) + b"abc",  # no NUL terminator
 ])
 def test_malformed_labels_raise(data):
     with pytest.raises(MalformedMessage):
-        label_stamp_ns(data, contract.DISTURBANCE_STAMP_PREFIX)
+        label_stamp_ns(data, contract.ARRAY_STAMP_PREFIX)
 
 
 # -- independent readers -----------------------------------------------------------------------------
@@ -262,12 +262,12 @@ def test_plant_time_base(tmp_path):
     assert recorder.record("/uarm/controller/phase", latched) is None  # no plant time yet: held
     assert recorder.record("/joint_states", joint_state(5_000_000, NAMES, [0.0] * 3, None, [0.0] * 3)) == 5_000_000
     assert recorder.record("/effort_controller/commands", float_array([0.1, 0, 0])) == 5_000_000
-    assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0], contract.DISTURBANCE_STAMP_PREFIX + "5000000")) == 5_000_000
+    assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0], contract.ARRAY_STAMP_PREFIX + "5000000")) == 5_000_000
     assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0])) == 5_000_000  # unstamped: latest
     assert recorder.record("/clock", clock(6_000_000)) == 6_000_000
     assert recorder.record("/uarm/controller/reference", joint_state(4_000_000, ["joint2"], [0.1])) == 4_000_000
     # malformed content never raises: the latest plant time, counted
-    assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0], contract.DISTURBANCE_STAMP_PREFIX + "later")) == 6_000_000
+    assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0], contract.ARRAY_STAMP_PREFIX + "later")) == 6_000_000
     assert recorder.record("/joint_states", b"\x00\x01\x00\x00") == 6_000_000
     summary = recorder.close()
     assert summary.stamp_fallbacks == 2 and summary.message_count == 9

@@ -10,7 +10,7 @@ import pytest
 from uarm_control.sim.config import RigConfig
 from uarm_control.sim.lockstep import (
     ActuatorStatus,
-    DisturbanceVerdict,
+    AnswerVerdict,
     LockstepRules,
     StampGate,
     actuator_status,
@@ -37,16 +37,16 @@ def test_a_command_answers_the_current_step_and_the_plant_never_advances_without
 
 def test_once_a_stamped_disturbance_was_seen_each_step_waits_for_its_answer():
     rules = LockstepRules(rig())
-    assert rules.offer_disturbance([0.2, 0.0, 0.0], 0) is DisturbanceVerdict.APPLIED
+    assert rules.offer_disturbance([0.2, 0.0, 0.0], 0) is AnswerVerdict.APPLIED
     rules.offer_command([0.0, 0.0, 0.0])
     assert rules.advance_if_ready(disturbance_publishers=1) is False
     rules.offer_command([0.0, 0.0, 0.0])  # step 1: command first, disturbance missing
     assert rules.advance_if_ready(disturbance_publishers=1) is None
     assert rules.waiting_for_disturbance(1) and not rules.waiting_for_disturbance(0)  # no publisher: no wait
     # an answer to another step is never applied, and the plant still waits
-    assert rules.offer_disturbance([9.0, 0.0, 0.0], 0) is DisturbanceVerdict.OTHER_STEP
+    assert rules.offer_disturbance([9.0, 0.0, 0.0], 0) is AnswerVerdict.OTHER_STEP
     assert rules.advance_if_ready(1) is None and rules.disturbance == [0.2, 0.0, 0.0]
-    assert rules.offer_disturbance([0.3, 0.0, 0.0], PERIOD_NS) is DisturbanceVerdict.APPLIED
+    assert rules.offer_disturbance([0.3, 0.0, 0.0], PERIOD_NS) is AnswerVerdict.APPLIED
     assert rules.advance_if_ready(1) is False and rules.sim.step_index == 2
 
 

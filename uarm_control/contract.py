@@ -19,8 +19,12 @@ DISTURBANCE = "/uarm/disturbance"
 REFERENCE = "/uarm/controller/reference"
 PHASE = "/uarm/controller/phase"
 CLOCK = "/clock"
-#: *Ours*: actuator status of the plant (brake / pending / motor per joint), transient local.
+#: *Ours*: actuator status of the plant (brake / pending / motor per joint), transient local; its
+#: ``header.frame_id`` is ``"resets=<n>"``, the number of ``/uarm/reset`` calls so far.
 ACTUATORS = "/uarm/actuators"
+ACTUATORS_RESETS_PREFIX = "resets="
+#: Health of the plant (rejected messages, emergency stop, overruns, watchdog trips).
+DIAGNOSTICS = "/diagnostics"
 
 #: ROS 2 type of each topic (``pkg/msg/Type``).
 TOPIC_TYPES: dict[str, str] = {
@@ -31,6 +35,7 @@ TOPIC_TYPES: dict[str, str] = {
     PHASE: "std_msgs/msg/UInt8",
     CLOCK: "rosgraph_msgs/msg/Clock",
     ACTUATORS: "sensor_msgs/msg/JointState",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 
 # -- services ---------------------------------------------------------------------------------------
@@ -98,21 +103,22 @@ SQUARE = "square"
 SEED000_DISTURBANCE_PROFILES: tuple[str, ...] = (NO_DISTURBANCE, "td1", "td2")
 DISTURBANCE_PROFILES: tuple[str, ...] = (*SEED000_DISTURBANCE_PROFILES, SQUARE)
 
-#: Label prefix of a stamped disturbance: ``layout.dim[0].label = "stamp_ns=<plant stamp in ns>"``.
-DISTURBANCE_STAMP_PREFIX = "stamp_ns="
+#: Label prefix of a stamped ``Float64MultiArray`` (a disturbance, or a command of our controller):
+#: ``layout.dim[0].label = "stamp_ns=<stamp in ns of the plant state it answers>"``.
+ARRAY_STAMP_PREFIX = "stamp_ns="
 
 
-def disturbance_stamp_label(stamp_ns: int) -> str:
-    """The ``layout.dim[0].label`` of a disturbance that answers the state stamped ``stamp_ns``."""
-    return f"{DISTURBANCE_STAMP_PREFIX}{int(stamp_ns)}"
+def array_stamp_label(stamp_ns: int) -> str:
+    """The ``layout.dim[0].label`` of an array that answers the state stamped ``stamp_ns``."""
+    return f"{ARRAY_STAMP_PREFIX}{int(stamp_ns)}"
 
 
-def parse_disturbance_stamp_label(label: str) -> int | None:
-    """The plant stamp (ns) in a disturbance label, ``None`` if the label carries none."""
-    if not label.startswith(DISTURBANCE_STAMP_PREFIX):
+def parse_array_stamp_label(label: str) -> int | None:
+    """The plant stamp (ns) in an array's label, ``None`` if the label carries none."""
+    if not label.startswith(ARRAY_STAMP_PREFIX):
         return None
     try:
-        return int(label[len(DISTURBANCE_STAMP_PREFIX):])
+        return int(label[len(ARRAY_STAMP_PREFIX):])
     except ValueError:
         return None
 

@@ -28,7 +28,11 @@ from ..synthesis.options import DesignOptions
 from ..synthesis.pipeline import METHODS, design_all
 from ..synthesis.report import make_figures, render_report, sensitivity_studies
 from ..synthesis.riccati import RiccatiError
-from ..synthesis.robotic_hinf import RoboticHinfError, design_file_content, seed001_designs
+from ..synthesis.robotic_hinf import (
+    RoboticHinfError,
+    design_file_content,
+    seed001_designs,
+)
 
 __all__ = ["main", "build_parser"]
 
@@ -75,13 +79,14 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.seed == SEED001:
         return _seed001(args.json, log)
-    if args.dt <= 0:
-        print("design: error: --dt must be positive", file=sys.stderr)
+    try:
+        opts = DesignOptions(dt=args.dt, kv_phase1=args.kv_phase1, eps=args.eps,
+                             phase2_e2=args.phase2_e2, prewarp=args.prewarp,
+                             hinf_margin=args.hinf_margin, mixed_margin=args.mixed_margin,
+                             lmi_crosscheck=not args.no_lmi, timeout=args.timeout)
+    except ValueError as exc:
+        print(f"design: error: {exc}", file=sys.stderr)
         return 2
-    opts = DesignOptions(dt=args.dt, kv_phase1=args.kv_phase1, eps=args.eps,
-                         phase2_e2=args.phase2_e2, prewarp=args.prewarp,
-                         hinf_margin=args.hinf_margin, mixed_margin=args.mixed_margin,
-                         lmi_crosscheck=not args.no_lmi, timeout=args.timeout)
     t0 = time.perf_counter()
     try:
         designs = design_all(opts, phases=tuple(args.phases), methods=tuple(args.methods),

@@ -12,6 +12,7 @@ import json
 import os
 
 from ..harness.demo import run_demo
+from ..network import localhost_only
 
 __all__ = ["main"]
 
@@ -22,7 +23,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--ideal", action="store_true", help="turn every non-ideality off")
     parser.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
     args = parser.parse_args(argv)
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    localhost_only()
     summary = run_demo(args.duration, args.ideal, args.domain_id)
     print(json.dumps(summary, indent=2))
     ok = max(abs(v) for v in summary["errors_deg"].values()) < 1.0

@@ -8,7 +8,14 @@ from typing import Any
 
 import yaml
 
-from ..contract import CHEN2LINK, COMPUTED_TORQUE, CONTROLLER_NODE, DISTURBANCE_NODE, FLEXIBLE_JOINT, PLANT_NODE
+from ..contract import (
+    CHEN2LINK,
+    COMPUTED_TORQUE,
+    CONTROLLER_NODE,
+    DISTURBANCE_NODE,
+    FLEXIBLE_JOINT,
+    PLANT_NODE,
+)
 from ..experiment import ExperimentParameters
 
 PACKAGE = "uarm_control"

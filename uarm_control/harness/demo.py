@@ -7,6 +7,7 @@ import numpy as np
 from rclpy.context import Context
 from std_srvs.srv import SetBool
 
+from ..network import localhost_only
 from .. import seed000
 from ..contract import UARM_JOINTS, brake_service
 from ..nodes.common import make_executor
@@ -30,6 +31,7 @@ def _spin_until(executor, predicate, timeout: float) -> bool:
 
 def run_demo(duration: float, ideal: bool, domain_id: int) -> dict:
     """Run the demo and return its summary (also printed by :func:`main`)."""
+    localhost_only()
     context = Context()
     context.init(domain_id=domain_id)
     plant = client = None

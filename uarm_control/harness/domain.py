@@ -20,11 +20,11 @@ DOMAINS = range(1, 200)
 
 def claim_domain() -> tuple[int, int]:
     """Claim a free domain id; returns ``(domain_id, lock_fd)`` — pass the fd to :func:`release_domain`."""
-    LOCK_DIR.mkdir(exist_ok=True)
+    LOCK_DIR.mkdir(mode=0o700, exist_ok=True)
     start = os.getpid() % len(DOMAINS)
     for offset in range(len(DOMAINS)):
         domain = DOMAINS[(start + offset) % len(DOMAINS)]
-        fd = os.open(LOCK_DIR / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+        fd = os.open(LOCK_DIR / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o600)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

@@ -20,6 +20,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ..network import localhost_only
 from ..contract import (
     CONTROLLER_NODE,
     DISTURBANCE_NODE,
@@ -97,6 +98,7 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
     if quiet:
         for name in (PLANT_NODE, PLANT_SERVICES_NODE, CONTROLLER_NODE, DISTURBANCE_NODE, RECORDER_NODE):
             rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
+    localhost_only()
     context = Context()
     context.init(domain_id=domain_id)
     nodes: list[Node] = []

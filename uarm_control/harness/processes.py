@@ -23,6 +23,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8
 
+from ..network import localhost_only
 from ..contract import (
     COMPUTED_TORQUE,
     CONTROLLER_NODE,
@@ -71,7 +72,8 @@ class NodeProcesses:
     """
 
     def __init__(self, domain_id: int, *, logs: Path | None = None, stop_timeout: float = 20.0) -> None:
-        self.env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+        localhost_only(self.env)
         self.logs = Path(logs) if logs is not None else None
         self.stop_timeout = stop_timeout
         self.processes: dict[str, subprocess.Popen] = {}
@@ -140,6 +142,7 @@ def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path,
     config = Path(config) if config is not None else config_dir()
     logs = bag.parent / f"{bag.name}.logs"
     nodes = NodeProcesses(domain_id, logs=logs)
+    localhost_only()
     context = Context()
     context.init(domain_id=domain_id)
     monitor = _Monitor(context)

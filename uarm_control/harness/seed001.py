@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+
 from .. import seed000, seed001
 from ..atomic import atomic_path
 from ..contract import (

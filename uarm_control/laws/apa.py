@@ -216,6 +216,27 @@ class ApaExperiment:
         self.stage = Stage.FAULT
         self.fault_reason = reason
 
+    def fault(self, reason: str) -> None:
+        """Stop the experiment from outside (a supervision rule of the node): zero torque, phase 255."""
+        if self.stage is not Stage.FAULT:
+            self._fault(reason)
+
+    #: Brake state each stage requires, ``{joint: engaged}`` (joints being switched are left out).
+    _STAGE_BRAKES = {Stage.PHASE1: {J1: False, J2: False, J3: True}, Stage.BRAKE2: {J1: False, J3: True},
+                     Stage.RELEASE3: {J1: False, J2: True}, Stage.PHASE2: {J1: False, J2: True, J3: False},
+                     Stage.DONE: {J1: False, J2: True, J3: False}}
+
+    def expected_actuators(self, t: float) -> tuple[dict[str, bool], tuple[str, ...]]:
+        """What the plant's actuator status at plant time ``t`` must show while the experiment runs:
+        ``({joint: brake engaged}, joints whose motor must be on)``. Joints whose brake request is
+        unconfirmed or whose settle deadline is after ``t`` are left out; empty when idle or faulted."""
+        brakes = dict(self._STAGE_BRAKES.get(self.stage, {}))
+        for joint, pending in self._pending.items():
+            if pending.result is None or pending.deadline > t + _EPS:
+                brakes.pop(joint, None)
+        motors = (J1, J3) if self.stage in self._STAGE_BRAKES else ()
+        return brakes, motors
+
     # -- the loop ----------------------------------------------------------------------------------
     def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> ControlOutput | None:
         """Control output for the plant state ``(q, qd)`` at plant time ``t`` (s).

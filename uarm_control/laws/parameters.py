@@ -57,6 +57,9 @@ CONTROLLER_PARAMETERS: tuple[ParameterSpec, ...] = (
                   f"start only once {REFERENCE} has this many subscribers (e.g. a recorder)"),
     ParameterSpec("hold_after_done", True,
                   "after final_time keep holding the targets; false: stop answering (a lockstep run ends at T_f)"),
+    ParameterSpec("state_timeout", 1.0, "fault (phase 255, zero torque, brakes requested) when no plant state "
+                                        "arrives for this long while running (wall s)"),
+    ParameterSpec("brake_answer_timeout", 10.0, "fault when a brake service call stays unanswered this long (wall s)"),
     # -- law chen_hinf (seed 001) on a fully actuated model ------------------------------------
     ParameterSpec("model", UARM2, f"the controller's nominal model for {CHEN_HINF}: {', '.join(MODELS)}"),
     ParameterSpec("design_case", "", f"{CHEN_HINF}: case of a seed-001 design file (design --seed 001); "
@@ -100,9 +103,18 @@ def control_period(values: Mapping[str, Any]) -> tuple[int, float]:
     return period_ns, period_ns * 1e-9
 
 
+#: Controller parameters that must be positive and finite (checked at start-up, with the name).
+POSITIVE_CONTROLLER_PARAMETERS = ("rate_hz", "state_timeout", "brake_answer_timeout", "final_time",
+                                  "brake_settle_time")
+
+
 def controller_experiment_from(values: Mapping[str, Any]) -> ApaExperiment | TrackingExperiment:
     """What the controller node runs for the parameters ``values``: seed 000's APA experiment for
     its laws, a tracking run for ``chen_hinf``."""
+    for name in POSITIVE_CONTROLLER_PARAMETERS:
+        value = values.get(name)
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive number, got {value!r}")
     if values["law"] == CHEN_HINF:
         return tracking_experiment_from(values)
     return apa_experiment_from(values)

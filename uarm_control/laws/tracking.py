@@ -204,6 +204,8 @@ class TrackingExperiment:
 
     @property
     def phase(self) -> Phase:
+        if self.fault_reason:
+            return Phase.FAULT
         if self.t0 is None:
             return Phase.IDLE
         return Phase.DONE if self.done else Phase.PHASE1
@@ -211,10 +213,23 @@ class TrackingExperiment:
     def confirm(self, joint: str, success: bool, message: str) -> None:
         """No brake requests are ever made; present for the controller node's interface."""
 
+    def fault(self, reason: str) -> None:
+        """Stop from outside (a supervision rule of the node): zero torque, phase 255."""
+        if not self.fault_reason:
+            self.fault_reason = reason
+
+    def expected_actuators(self, t: float) -> tuple[dict[str, bool], tuple[str, ...]]:
+        """While tracking every brake must be released and every motor on."""
+        if self.phase not in (Phase.PHASE1, Phase.DONE):
+            return {}, ()
+        return {joint: False for joint in self.joints}, self.joints
+
     def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> ControlOutput:
         """Torque and reference for the state ``(q, q̇)`` at plant time ``t``."""
         q = [float(x) for x in q]
         qd = [float(x) for x in qd]
+        if self.fault_reason:
+            return ControlOutput([0.0] * len(self.joints), Phase.FAULT, (), [], [])
         if self.t0 is None:
             self.t0 = t
             self.reference = self.reference_factory(q, qd)

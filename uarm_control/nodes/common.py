@@ -5,6 +5,7 @@ The contract's names (topics, services, phases, …) are in :mod:`uarm_control.c
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from typing import Any, Callable, Iterable, Sequence
@@ -13,6 +14,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.context import Context
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -21,9 +23,10 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ..contract import (
     ParameterSpec,
-    disturbance_stamp_label,
-    parse_disturbance_stamp_label,
+    array_stamp_label,
+    parse_array_stamp_label,
 )
+from ..network import localhost_only
 
 #: Reliable, keep-last: every lockstep message must arrive.
 RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -35,6 +38,11 @@ RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+#: Reliable, depth 10: the plant's inputs. Every message is taken in order, so a malformed or an
+#: extra message (another publisher, a stale answer) cannot displace the valid answer in the queue.
+INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
 #: Transient local (latched): late joiners get the last value (controller phase).
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
@@ -115,12 +123,27 @@ def spin_until_shutdown(executor, context: Context | None = None) -> None:
                 raise
 
 
+#: Errors a node raises on bad parameters or files: reported in one line, exit status 2.
+STARTUP_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, OSError,
+                                                  ParameterException)
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None:
-    """The ``main()`` of a node executable: init, spin until Ctrl-C / SIGTERM, clean up."""
+    """The ``main()`` of a node executable: init, spin until Ctrl-C / SIGTERM, clean up.
+
+    A node that cannot start (a bad parameter, an unreadable or refused design file) prints one
+    line ``<executable>: error: <reason>`` on stderr and exits with status 2, without a traceback.
+    """
+    localhost_only()
     rclpy.init(args=args)
     node = None
     try:
-        node = factory()
+        try:
+            node = factory()
+        except STARTUP_ERRORS as error:
+            name = os.path.basename(sys.argv[0]) or "node"
+            print(f"{name}: error: {error}", file=sys.stderr, flush=True)
+            raise SystemExit(2) from None
         executor = make_executor()
         executor.add_node(node)
         spin_until_shutdown(executor)
@@ -156,9 +179,10 @@ def checked_vector(data: Sequence[float], n: int, what: str) -> list[float]:
     return [float(v) for v in values]
 
 
-def disturbance_message(values: Sequence[float], stamp_ns: int | None = None,
-                        reuse: Float64MultiArray | None = None) -> Float64MultiArray:
-    """A ``/uarm/disturbance`` message; with ``stamp_ns`` it says which plant state it answers.
+def stamped_array(values: Sequence[float], stamp_ns: int | None = None,
+                  reuse: Float64MultiArray | None = None) -> Float64MultiArray:
+    """A ``/uarm/disturbance`` or ``/effort_controller/commands`` message; with ``stamp_ns`` it says
+    which plant state it answers.
 
     The stamp travels in the (otherwise free) label of the array's single layout dimension,
     so the message stays a plain ``Float64MultiArray`` of one torque per joint. ``reuse``
@@ -172,12 +196,12 @@ def disturbance_message(values: Sequence[float], stamp_ns: int | None = None,
         n = len(values)
         if len(msg.layout.dim) == 1:
             dim = msg.layout.dim[0]
-            dim.label, dim.size, dim.stride = disturbance_stamp_label(stamp_ns), n, n
+            dim.label, dim.size, dim.stride = array_stamp_label(stamp_ns), n, n
         else:
-            msg.layout.dim = [MultiArrayDimension(label=disturbance_stamp_label(stamp_ns), size=n, stride=n)]
+            msg.layout.dim = [MultiArrayDimension(label=array_stamp_label(stamp_ns), size=n, stride=n)]
     return msg
 
 
-def disturbance_stamp(msg: Float64MultiArray) -> int | None:
-    """The plant stamp (ns) a disturbance message answers, or ``None`` if it is unstamped."""
-    return parse_disturbance_stamp_label(msg.layout.dim[0].label) if msg.layout.dim else None
+def array_stamp(msg: Float64MultiArray) -> int | None:
+    """The plant stamp (ns) an array message answers, or ``None`` if it is unstamped."""
+    return parse_array_stamp_label(msg.layout.dim[0].label) if msg.layout.dim else None

@@ -24,6 +24,7 @@ stamps go backwards (``/uarm/reset``) the experiment is reset too.
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
@@ -40,13 +41,15 @@ from ..contract import (
     PHASE,
     REFERENCE,
     START_SERVICE,
+    RESET_SERVICE,
     Phase,
     brake_service,
 )
 from ..laws.apa import ControlOutput
 from ..laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
-from ..sim.lockstep import ActuatorStatus, StampGate, requests_registered
+from ..sim.lockstep import ActuatorStatus, StampGate, actuator_fault, requests_registered
 from .common import (
+    stamped_array,
     LATCHED_QOS,
     LATEST_QOS,
     RELIABLE_QOS,
@@ -57,6 +60,8 @@ from .common import (
 )
 
 NODE_NAME = CONTROLLER_NODE
+#: The phases in which the controller supervises the plant.
+RUNNING = (Phase.PHASE1, Phase.PHASE2)
 
 
 class ControllerNode(ContractNode):
@@ -74,10 +79,16 @@ class ControllerNode(ContractNode):
         self._start_requested = self.autostart
         self.gate = StampGate()
         self.answered = 0
+        self.state_timeout = float(p["state_timeout"])
+        self.brake_answer_timeout = float(p["brake_answer_timeout"])
+        self._last_state_wall = time.monotonic()
+        self._resets: int | None = None
+        self._absorb_next_reset = False  # a reset already seen as plant time going backwards
+        self._fault_brake_clients: dict[str, Any] = {}
         self._last_stamp_ns: int | None = None
         self._waiting: JointState | None = None
         self._published_phase: int | None = None
-        self._requests: dict[str, tuple[bool, object]] = {}  # joint -> (engage, future or None)
+        self._requests: dict[str, tuple[bool, object, float]] = {}  # joint -> (engage, future or None, sent wall)
         self._names: list[str] | None = None
         self._index: list[int] = []
         self._actuators: ActuatorStatus | None = None
@@ -108,17 +119,25 @@ class ControllerNode(ContractNode):
             response.success, response.message = True, "starting at the next plant state"
         return response
 
+    def _restart(self, why: str) -> None:
+        """The plant was reset: back to idle (and to waiting for a start if not autostart)."""
+        self.get_logger().info(f"{why}: experiment reset")
+        self.experiment.reset()
+        self._requests.clear()
+        self._waiting = None
+        self._held_command = None
+        self._start_requested = self.autostart
+        self.gate.forget()
+        self._publish_phase(Phase.IDLE)
+
     def _on_state(self, msg: JointState) -> None:
         stamp = ns_from_stamp(msg.header.stamp)
         if not self.gate.first_time(stamp):
             return
+        self._last_state_wall = time.monotonic()
         if self._last_stamp_ns is not None and stamp < self._last_stamp_ns:
-            self.get_logger().info("plant time went backwards (reset): experiment reset")
-            self.experiment.reset()
-            self._requests.clear()
-            self._waiting = None
-            self._held_command = None
-            self._start_requested = self.autostart
+            self._restart("plant time went backwards (reset)")
+            self._absorb_next_reset = True
         self._last_stamp_ns = stamp
         if not self._start_requested:
             return  # idle: no answer, a lockstep plant waits
@@ -137,12 +156,67 @@ class ControllerNode(ContractNode):
         return self._reference_pub.get_subscription_count() >= self.start_after_subscribers
 
     def _on_actuators(self, msg: JointState) -> None:
-        self._actuators = ActuatorStatus(ns_from_stamp(msg.header.stamp), tuple(msg.name), tuple(msg.position),
-                                         tuple(msg.velocity), tuple(msg.effort))
+        try:
+            status = ActuatorStatus(ns_from_stamp(msg.header.stamp), tuple(msg.name), tuple(msg.position),
+                                    tuple(msg.velocity), tuple(msg.effort),
+                                    ActuatorStatus.resets_from(msg.header.frame_id) or 0)
+            if not len(status.names) == len(status.brake_engaged) == len(status.brake_pending) == len(status.motor_enabled):
+                raise ValueError(f"{len(status.names)} names but fields of other lengths")
+        except (ValueError, TypeError) as error:
+            self.get_logger().error(f"malformed {ACTUATORS} ignored: {error}", throttle_duration_sec=1.0)
+            return
+        previous, self._resets = self._resets, status.resets
+        self._actuators = status
+        if previous is not None and status.resets != previous:
+            if self._absorb_next_reset:
+                self._absorb_next_reset = False  # handled when the stamps went back
+            else:  # realtime: stamps go on, the reset shows here only
+                self._restart(f"{RESET_SERVICE} called ({ACTUATORS} resets={status.resets})")
+                self._last_stamp_ns = None
+                return
+        if self.experiment.phase in RUNNING:
+            brakes, motors = self.experiment.expected_actuators(status.stamp_ns * 1e-9)
+            reason = actuator_fault(status, brakes, motors)
+            if reason is not None:
+                self._fault(reason)
+                return
         self._release_held_command()
+
+    # -- supervision --------------------------------------------------------------------------------
+    def _fault(self, reason: str) -> None:
+        """Stop the run: phase 255, zero torque, every brake of the experiment's joints requested."""
+        if self.experiment.phase == Phase.FAULT:
+            return
+        self.experiment.fault(reason)
+        self.get_logger().error(f"fault: {reason}; zero torque, brakes requested")
+        self._publish_phase(Phase.FAULT)
+        self._held_command = None
+        if self._names is not None:
+            self._publish_command([0.0] * len(self._names), self._last_stamp_ns)
+        for joint in self.experiment.joints:
+            client = self._brake_clients.get(joint) or self._fault_brake_clients.get(joint)
+            if client is None:
+                client = self._fault_brake_clients[joint] = self.create_client(SetBool, brake_service(joint))
+            if client.service_is_ready():
+                client.call_async(SetBool.Request(data=True))
+
+    def _supervise(self) -> None:
+        """Timer: faults for a silent plant or an unanswered brake call."""
+        if self.experiment.phase not in RUNNING:
+            return
+        now = time.monotonic()
+        if now - self._last_state_wall > self.state_timeout:
+            self._fault(f"no plant state on {JOINT_STATES} for {now - self._last_state_wall:.2f} s "
+                        f"(state_timeout {self.state_timeout:g} s)")
+            return
+        for joint, (_, future, sent) in self._requests.items():
+            if future is not None and not future.done() and now - sent > self.brake_answer_timeout:
+                self._fault(f"no answer from {brake_service(joint)} for {now - sent:.1f} s")
+                return
 
     def _poll(self) -> None:
         """Timer: send brake requests whose service appeared, collect answers, retry a held state."""
+        self._supervise()
         self._collect_brake_answers()
         self._release_held_command()
         if self._waiting is not None and self._held_command is None:
@@ -156,23 +230,24 @@ class ControllerNode(ContractNode):
         if not requests_registered(self._actuators, stamp, requests):
             return
         self._held_command = None
-        self._publish_command(torque)
+        self._publish_command(torque, stamp)
 
     # -- brakes -------------------------------------------------------------------------------------
     def _send_brake_requests(self, output: ControlOutput) -> None:
         for request in output.brake_requests:
-            self._requests[request.joint] = (request.engage, None)
-        for joint, (engage, future) in self._requests.items():
+            self._requests[request.joint] = (request.engage, None, time.monotonic())
+        for joint, (engage, future, _) in self._requests.items():
             client = self._brake_clients[joint]
             if future is None and client.service_is_ready():
-                self._requests[joint] = (engage, client.call_async(SetBool.Request(data=engage)))
+                self._requests[joint] = (engage, client.call_async(SetBool.Request(data=engage)), time.monotonic())
 
     def _collect_brake_answers(self) -> None:
-        for joint, (engage, future) in list(self._requests.items()):
+        for joint, (engage, future, sent) in list(self._requests.items()):
             if future is None:
                 client = self._brake_clients[joint]
                 if client.service_is_ready():
-                    self._requests[joint] = (engage, client.call_async(SetBool.Request(data=engage)))
+                    self._requests[joint] = (engage, client.call_async(SetBool.Request(data=engage)),
+                                             time.monotonic())
                 continue
             if future.done():
                 del self._requests[joint]
@@ -223,6 +298,9 @@ class ControllerNode(ContractNode):
             self._reference_pub.publish(ref)
         if output.phase == Phase.DONE and not self.hold_after_done:
             return  # the experiment is over: no more commands (a lockstep plant stops here)
+        if not all(math.isfinite(x) for x in output.torque):
+            self._fault(f"non-finite control output {output.torque} at t={ns_from_stamp(stamp) * 1e-9:.4f} s")
+            return
         torque = [0.0] * len(self._names)
         for i, value in zip(self._index, output.torque):
             torque[i] = value
@@ -230,11 +308,12 @@ class ControllerNode(ContractNode):
             self._held_command = (ns_from_stamp(stamp), {r.joint: r.engage for r in output.brake_requests}, torque)
             self._release_held_command()
             return
-        self._publish_command(torque)
+        self._publish_command(torque, ns_from_stamp(stamp))
 
-    def _publish_command(self, torque: list[float]) -> None:
-        self._command.data = torque
-        self._command_pub.publish(self._command)
+    def _publish_command(self, torque: list[float], stamp_ns: int | None) -> None:
+        """Publish the answer to the state stamped ``stamp_ns`` (the stamp travels with it, so the
+        plant never applies it to another state)."""
+        self._command_pub.publish(stamped_array(torque, stamp_ns, reuse=self._command))
         self.answered += 1
 
     def _publish_phase(self, phase: Phase) -> None:

@@ -2,7 +2,7 @@
 
 Answers every new plant state (each stamp once) with the disturbance at that state's plant time
 on ``/uarm/disturbance``, stamped with the state it answers
-(:func:`~uarm_control.nodes.common.disturbance_message`), so in lockstep the value applied at
+(:func:`~uarm_control.nodes.common.stamped_array`), so in lockstep the value applied at
 step k is exactly ``τd(t_k)``. The disturbance acts on one joint (``joint1`` by default) during
 phase 1 of the experiment, gated by plant time (:class:`~uarm_control.laws.disturbances.GatedDisturbance`).
 """
@@ -26,9 +26,9 @@ from .common import (
     RELIABLE_QOS,
     ContractNode,
     declare_parameters,
-    disturbance_message,
     ns_from_stamp,
     run_node,
+    stamped_array,
 )
 
 NODE_NAME = DISTURBANCE_NODE
@@ -86,7 +86,7 @@ class DisturbanceNode(ContractNode):
                 self.get_logger().error(f"{error} ({JOINT_STATES})", throttle_duration_sec=5.0)
                 return
             self._names = names
-        self._pub.publish(disturbance_message(self._values_at(stamp_ns), stamp_ns, reuse=self._message))
+        self._pub.publish(stamped_array(self._values_at(stamp_ns), stamp_ns, reuse=self._message))
         self.published += 1
 
 

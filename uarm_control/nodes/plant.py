@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -53,6 +54,7 @@ from ..contract import (
     ACTUATORS,
     CLOCK,
     COMMANDS,
+    DIAGNOSTICS,
     DISTURBANCE,
     JOINT_STATES,
     LOCKSTEP,
@@ -64,30 +66,38 @@ from ..contract import (
     motor_service,
 )
 from ..sim.lockstep import (
-    DisturbanceVerdict,
+    AnswerVerdict,
     LockstepRules,
     actuator_status,
     checked_command,
-    checked_vector,
+    checked_disturbance,
 )
 from ..sim.parameters import MODEL_PARAMETER, plant_parameter_specs, rig_from
 from .common import (
+    INPUT_QOS,
     LATCHED_QOS,
-    LATEST_QOS,
     RELIABLE_QOS,
     ContractNode,
+    array_stamp,
     declare_parameters,
-    disturbance_stamp,
     run_node,
     stamp_from_ns,
 )
 
 NODE_NAME = PLANT_NODE
 SERVICES_NODE_NAME = PLANT_SERVICES_NODE
+#: How often the plant publishes its health on /diagnostics (wall s).
+DIAGNOSTICS_PERIOD = 1.0
 
 
 class PlantNode(ContractNode):
-    """Node ``uarm_plant``. Call :meth:`destroy_node` to stop its threads."""
+    """Node ``uarm_plant``. Call :meth:`destroy_node` to stop its threads.
+
+    Threads and locks: the simulator and the input buffers are guarded by :attr:`lock`; messages
+    are built from snapshots taken under it and published after it is released (under a separate
+    publishing lock that keeps them in order: a snapshot older than one already published is
+    dropped), so a slow publish never blocks a command, a service or the stepping thread.
+    """
 
     def __init__(self, **node_options: Any) -> None:
         """``node_options``: ``context``, ``parameter_overrides``, ``cli_args`` (:class:`ContractNode`)."""
@@ -102,27 +112,41 @@ class PlantNode(ContractNode):
         self.period_ns = self.sim.period_ns
         self.watchdog_timeout = float(p["watchdog_timeout"])
         self.service_timeout = float(p["service_timeout"])
+        self.max_disturbance = float(p["max_disturbance"])
+        self.max_command = [float(p["max_command_ratio"]) * limit for limit in self.sim.torque_limit.tolist()]
         #: Which command and disturbance answer which state (and the inputs held in realtime).
         self.rules = LockstepRules(self.sim, wait_for_disturbance=bool(p["wait_for_disturbance"]))
 
         #: Guards the simulator and the command / disturbance buffers across threads.
         self.lock = threading.Lock()
         self.brake_changed = threading.Condition(self.lock)
+        self._publish_lock = threading.Lock()
+        self._state_seq = 0          # bumped on every step and reset (under self.lock)
+        self._published_state_seq = -1
+        self._actuators_seq = 0
+        self._published_actuators_seq = -1
         self._last_command_wall = -math.inf
         self._watchdog_tripped = False
         self._reset_count = 0
-        #: Counter for diagnostics and tests.
-        self.rejected_messages = 0
+        self._estop_reported: str | None = None
+        #: Health counters (``/diagnostics``; tests read them).
+        self.rejected: dict[str, int] = {COMMANDS: 0, DISTURBANCE: 0}
+        self.stale_answers = 0
+        self.watchdog_trips = 0
+        self.command_publishers = 0
 
         self._state_pub = self.create_publisher(JointState, JOINT_STATES, RELIABLE_QOS)
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK, RELIABLE_QOS) if self.mode == LOCKSTEP else None
         self._actuators_pub = self.create_publisher(JointState, ACTUATORS, LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, COMMANDS, self._on_command, LATEST_QOS)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE_QOS)
+        # deeper than one sample: a malformed or extra message must not displace a valid answer
+        self._command_sub = self.create_subscription(Float64MultiArray, COMMANDS, self._on_command, INPUT_QOS)
         self._disturbance_sub = self.create_subscription(Float64MultiArray, DISTURBANCE,
-                                                         self._on_disturbance, LATEST_QOS)
+                                                         self._on_disturbance, INPUT_QOS)
         self._state_msg = JointState()
         self._state_msg.name = self.joint_names
         self._clock_msg = ClockMsg()
+        self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
         self._running = True
         self._realtime_thread: threading.Thread | None = None
@@ -131,8 +155,8 @@ class PlantNode(ContractNode):
             self.create_timer(float(p["republish_period"]), self._republish,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
             with self.lock:
-                self._publish_state()
-                self._publish_actuators()
+                state, status = self._state_snapshot(), self._actuators_snapshot()
+            self._publish(state, status)
         else:
             # The stepping thread shares the GIL with the executor thread; by default a thread
             # waiting for the GIL asks for it only after 5 ms (sys.getswitchinterval), which
@@ -147,102 +171,195 @@ class PlantNode(ContractNode):
             f"{config.rate_hz:g} Hz, {'ideal' if config.ideal else 'non-ideal'}, "
             f"brakes engaged: {[self.joint_names[i] for i in self.sim.initial_brakes] or 'none'}")  # not a contract name: the word
 
-    # -- publishing -------------------------------------------------------------------------------
+    # -- snapshots (under self.lock) and publishing (outside it) -------------------------------
     @property
     def steps_taken(self) -> int:
         """Periods stepped since start."""
         return self.rules.steps_taken
 
-    def _publish_state(self) -> None:
-        """Publish /clock (lockstep) and /joint_states of the current step; call with the lock held."""
-        position, velocity, effort = self.sim.measurement_lists()
-        stamp = stamp_from_ns(self.rules.stamp_ns)
-        if self._clock_pub is not None:
-            self._clock_msg.clock = stamp
-            self._clock_pub.publish(self._clock_msg)
-        msg = self._state_msg
-        msg.header.stamp = stamp
-        msg.position = position
-        msg.velocity = velocity
-        msg.effort = effort
-        self._state_pub.publish(msg)
+    @property
+    def rejected_messages(self) -> int:
+        """Messages rejected as malformed, on every input topic."""
+        return sum(self.rejected.values())
+
+    def _state_snapshot(self) -> tuple:
+        return (self._state_seq, self.rules.stamp_ns, *self.sim.measurement_lists())
+
+    def _actuators_snapshot(self) -> tuple:
+        self._actuators_seq += 1
+        return (self._actuators_seq, actuator_status(self.sim, self.rules.stamp_ns, self._reset_count))
+
+    def _publish(self, state: tuple | None = None, status: tuple | None = None) -> None:
+        """Publish snapshots in order; call without self.lock."""
+        with self._publish_lock:
+            if state is not None and state[0] >= self._published_state_seq:
+                self._published_state_seq = state[0]
+                _, stamp_ns, position, velocity, effort = state
+                stamp = stamp_from_ns(stamp_ns)
+                if self._clock_pub is not None:
+                    self._clock_msg.clock = stamp
+                    self._clock_pub.publish(self._clock_msg)
+                msg = self._state_msg
+                msg.header.stamp = stamp
+                msg.position, msg.velocity, msg.effort = position, velocity, effort
+                self._state_pub.publish(msg)
+            if status is not None and status[0] > self._published_actuators_seq:
+                self._published_actuators_seq = status[0]
+                actuators = status[1]
+                msg = JointState()
+                msg.header.stamp = stamp_from_ns(actuators.stamp_ns)
+                msg.header.frame_id = actuators.frame_id
+                msg.name = list(actuators.names)
+                msg.position = list(actuators.brake_engaged)
+                msg.velocity = list(actuators.brake_pending)
+                msg.effort = list(actuators.motor_enabled)
+                self._actuators_pub.publish(msg)
+
+    def _after_step(self, brakes_changed: bool) -> tuple[tuple, tuple | None]:
+        """Snapshots after a step (under self.lock): the state, and the actuators if they changed."""
+        self._state_seq += 1
+        status = None
+        if brakes_changed:
+            status = self._actuators_snapshot()
+            self.brake_changed.notify_all()
+        return self._state_snapshot(), status
 
     def _waiting_for_disturbance(self) -> bool:
         return self.rules.waiting_for_disturbance(self._disturbance_sub.get_publisher_count())
 
-    def _publish_actuators(self) -> None:
-        """Publish /uarm/actuators for the current plant time; call with the lock held."""
-        status = actuator_status(self.sim, self.rules.stamp_ns)
-        msg = JointState()
-        msg.header.stamp = stamp_from_ns(status.stamp_ns)
-        msg.name = list(status.names)
-        msg.position = list(status.brake_engaged)
-        msg.velocity = list(status.brake_pending)
-        msg.effort = list(status.motor_enabled)
-        self._actuators_pub.publish(msg)
-
     def _republish(self) -> None:
         with self.lock:
-            self._publish_state()
-            if self.rules.command_ready and self._waiting_for_disturbance():
-                self.get_logger().warning(
-                    f"lockstep: waiting for the {DISTURBANCE} answer to t={self.sim.time:.4f} s",
-                    throttle_duration_sec=2.0)
+            state = self._state_snapshot()
+            waiting = self.rules.command_ready and self._waiting_for_disturbance()
+            time_s = self.sim.time
+        self._publish(state)
+        if waiting:
+            self.get_logger().warning(f"lockstep: waiting for the {DISTURBANCE} answer to t={time_s:.4f} s",
+                                      throttle_duration_sec=2.0)
+
+    # -- health ---------------------------------------------------------------------------------------
+    def _check_estop(self) -> None:
+        cause = self.sim.estop_cause
+        if cause is not None and self._estop_reported != cause:
+            self._estop_reported = cause
+            self.get_logger().error(f"EMERGENCY STOP at t={self.sim.time:.4f} s: {cause}; torque zero, every brake "
+                                    f"engaged; {RESET_SERVICE} clears it")
+            self._publish_diagnostics()
+
+    def diagnostics(self) -> DiagnosticStatus:
+        """The plant's health as one ``DiagnosticStatus``."""
+        estop = self.sim.estop_cause
+        status = DiagnosticStatus(name=NODE_NAME, hardware_id=self.sim.config.model)
+        if estop is not None:
+            status.level, status.message = DiagnosticStatus.ERROR, f"emergency stop: {estop}"
+        elif self.command_publishers > 1 or self._watchdog_tripped:
+            status.level = DiagnosticStatus.WARN
+            status.message = ("watchdog tripped: no command" if self._watchdog_tripped
+                              else f"{self.command_publishers} publishers on {COMMANDS}")
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "running"
+        values = {f"rejected {topic}": count for topic, count in self.rejected.items()}
+        values.update({"stale answers ignored": self.stale_answers, "emergency stop": estop or "",
+                       "overruns (missed periods)": self.realtime_stats.missed_periods,
+                       "watchdog trips": self.watchdog_trips, f"publishers on {COMMANDS}": self.command_publishers,
+                       "steps": self.rules.steps_taken, "plant time (s)": f"{self.sim.time:.4f}",
+                       "resets": self._reset_count})
+        status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
+        return status
+
+    def _publish_diagnostics(self) -> None:
+        publishers = self._command_sub.get_publisher_count()
+        if publishers > 1 and publishers != self.command_publishers:
+            self.get_logger().warning(f"{publishers} publishers on {COMMANDS}: their answers interleave")
+        self.command_publishers = publishers
+        with self.lock:
+            status = self.diagnostics()
+            stamp = stamp_from_ns(self.rules.stamp_ns)
+        message = DiagnosticArray(status=[status])
+        message.header.stamp = stamp
+        self._diagnostics_pub.publish(message)
 
     # -- inputs ---------------------------------------------------------------------------------------
     def _reject(self, topic: str, error: Exception) -> None:
-        self.rejected_messages += 1
+        self.rejected[topic] += 1
         self.get_logger().error(f"rejected message on {topic}: {error}", throttle_duration_sec=1.0)
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         try:
-            command = checked_command(msg.data, self.sim.motor_mask)
+            command = checked_command(msg.data, self.sim.motor_mask, self.max_command)
         except ValueError as error:
             self._reject(COMMANDS, error)
             return
+        stamp = array_stamp(msg)
+        state = status = None
         with self.lock:
-            self.rules.command = command
-            self._last_command_wall = time.monotonic()
             if self.mode == LOCKSTEP:
-                self.rules.offer_command(command)
-                self._advance_if_ready()
+                if self.rules.offer_command(command, stamp) is AnswerVerdict.OTHER_STEP:
+                    self.stale_answers += 1
+                    self.get_logger().warning(f"command for t={stamp * 1e-9:.4f} s arrived at "
+                                              f"t={self.sim.time:.4f} s: ignored", throttle_duration_sec=1.0)
+                    return
+                self._last_command_wall = time.monotonic()
+                state, status = self._advance_if_ready()
+            else:
+                self.rules.command = command
+                self._last_command_wall = time.monotonic()
+        self._publish(state, status)
+        self._check_estop()
 
     def _on_disturbance(self, msg: Float64MultiArray) -> None:
         try:
-            disturbance = checked_vector(msg.data, self.n, "disturbance")
+            disturbance = checked_disturbance(msg.data, self.n, self.max_disturbance)
         except ValueError as error:
             self._reject(DISTURBANCE, error)
             return
-        stamp = disturbance_stamp(msg)
+        stamp = array_stamp(msg)
+        state = status = None
         with self.lock:
             if self.mode == REALTIME:
                 self.rules.stamped_disturbance_seen |= stamp is not None
                 self.rules.disturbance = disturbance  # held from the next tick on
                 return
-            if self.rules.offer_disturbance(disturbance, stamp) is DisturbanceVerdict.OTHER_STEP:
+            if self.rules.offer_disturbance(disturbance, stamp) is AnswerVerdict.OTHER_STEP:
+                self.stale_answers += 1
                 self.get_logger().warning(
                     f"disturbance for t={stamp * 1e-9:.4f} s arrived at t={self.sim.time:.4f} s: not applied",
                     throttle_duration_sec=1.0)
                 return
-            self._advance_if_ready()
+            state, status = self._advance_if_ready()
+        self._publish(state, status)
+        self._check_estop()
 
-    def _advance_if_ready(self) -> None:
-        """Lockstep: one period once the command (and expected disturbance) for this step arrived."""
+    def _advance_if_ready(self) -> tuple[tuple | None, tuple | None]:
+        """Lockstep, under self.lock: one period once the command (and expected disturbance) for this
+        step arrived; the snapshots to publish."""
         brakes_changed = self.rules.advance_if_ready(self._disturbance_sub.get_publisher_count())
         if brakes_changed is None:
-            return
-        self._publish_state()
-        if brakes_changed:
-            self._publish_actuators()
-            self.brake_changed.notify_all()
+            return None, None
+        return self._after_step(brakes_changed)
 
     # -- realtime -------------------------------------------------------------------------------------
+    def _watchdog(self, now: float) -> list[float]:
+        """Realtime, under self.lock: the command to apply; after ``watchdog_timeout`` without one (once
+        armed by a first command) zero torque and every brake engaged."""
+        if not math.isfinite(self._last_command_wall) or now - self._last_command_wall <= self.watchdog_timeout:
+            self._watchdog_tripped = False
+            return self.rules.command
+        if not self._watchdog_tripped:
+            self._watchdog_tripped = True
+            self.watchdog_trips += 1
+            for joint in range(self.n):
+                self.sim.request_brake(joint, True)
+            self.get_logger().warning(f"no command for {self.watchdog_timeout:g} s: zero torque, every brake "
+                                      f"engaged (release them with the brake services)")
+        return [0.0] * self.n
+
     def _realtime_loop(self) -> None:
         period = self.sim.period
         with self.lock:
             self.rules.time_base_ns = self.get_clock().now().nanoseconds
-            self._publish_state()
-            self._publish_actuators()
+            state, status = self._state_snapshot(), self._actuators_snapshot()
+        self._publish(state, status)
         next_tick = time.perf_counter() + period
         last = None
         while self._running:
@@ -254,23 +371,14 @@ class PlantNode(ContractNode):
             with self.lock:
                 if not self._running:
                     break
-                command = self.rules.command
-                if time.monotonic() - self._last_command_wall > self.watchdog_timeout:
-                    if not self._watchdog_tripped and math.isfinite(self._last_command_wall):
-                        self.get_logger().warning(
-                            f"no command for {self.watchdog_timeout:g} s: applying zero torque")
-                    self._watchdog_tripped = True
-                    command = [0.0] * self.n
-                else:
-                    self._watchdog_tripped = False
+                command = self._watchdog(time.monotonic())
                 revision = self.sim.brake_revision
                 for _ in range(1 + missed):  # plant time stays locked to the wall clock
                     self.sim.advance(command, self.rules.disturbance)
                 self.rules.steps_taken += 1 + missed
-                self._publish_state()
-                if self.sim.brake_revision != revision:
-                    self._publish_actuators()
-                    self.brake_changed.notify_all()
+                state, status = self._after_step(self.sim.brake_revision != revision)
+            self._publish(state, status)
+            self._check_estop()
             self.realtime_stats.record(now, last, period, missed)
             last = now
             next_tick += (1 + missed) * period
@@ -282,8 +390,12 @@ class PlantNode(ContractNode):
         word = "engaged" if engage else "released"
         deadline = time.monotonic() + self.service_timeout
         with self.brake_changed:
+            if self.sim.estop_cause is not None and not engage:
+                return False, f"{name} brake stays engaged: emergency stop ({self.sim.estop_cause}); call {RESET_SERVICE}"
             self.sim.request_brake(joint, engage)
-            self._publish_actuators()  # the acknowledgement: registered at this plant time
+            status = self._actuators_snapshot()  # the acknowledgement: registered at this plant time
+        self._publish(status=status)
+        with self.brake_changed:
             reset_revision = self._reset_count
             while self.sim.brake_state(joint) != engage:
                 if self._reset_count != reset_revision:
@@ -301,20 +413,23 @@ class PlantNode(ContractNode):
     def set_motor(self, joint: int, enabled: bool) -> tuple[bool, str]:
         with self.lock:
             self.sim.set_motor(joint, enabled)
-            self._publish_actuators()
-            word = "enabled" if enabled else "disabled"
-            return True, f"{self.joint_names[joint]} motor {word} at t={self.sim.time:.4f} s"
+            status = self._actuators_snapshot()
+            message = f"{self.joint_names[joint]} motor {'enabled' if enabled else 'disabled'} at t={self.sim.time:.4f} s"
+        self._publish(status=status)
+        return True, message
 
     def reset(self) -> tuple[bool, str]:
         with self.brake_changed:
             self.sim.reset()
             self._reset_count += 1
+            self._estop_reported = None
             self.rules.clear_inputs()
             if self.mode == REALTIME:
                 self.rules.time_base_ns = self.get_clock().now().nanoseconds
-            self._publish_state()
-            self._publish_actuators()
+            self._state_seq += 1
+            state, status = self._state_snapshot(), self._actuators_snapshot()
             self.brake_changed.notify_all()
+        self._publish(state, status)
         return True, "rig reset to its configured initial state"
 
     # -- lifecycle ----------------------------------------------------------------------------------

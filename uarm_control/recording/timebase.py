@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from ..contract import DISTURBANCE_STAMP_PREFIX
+from ..contract import ARRAY_STAMP_PREFIX
 from .cdr import MalformedMessage, label_stamp_ns, leading_time_ns
 from .topics import StampSource, TopicSpec
 
@@ -59,7 +59,7 @@ class PlantTimeBase:
                     self.latest_ns = stamp
                 return stamp
             if spec.stamp is StampSource.LABEL:
-                stamp = label_stamp_ns(data, DISTURBANCE_STAMP_PREFIX)
+                stamp = label_stamp_ns(data, ARRAY_STAMP_PREFIX)
                 if stamp is not None:
                     return stamp
         except MalformedMessage as error:

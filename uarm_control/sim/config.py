@@ -53,6 +53,8 @@ class RigConfig:
     velocity_cutoff_hz: float = 100.0
     velocity_from_encoder: bool = True
     brake_engage_delay: float = 0.015
+    #: Emergency stop when a joint's speed exceeds this (rad/s): a runaway, not a motion.
+    max_velocity: float = 100.0
     brake_release_delay: float = 0.010
 
     def __post_init__(self) -> None:
@@ -60,6 +62,8 @@ class RigConfig:
             raise ValueError(f"rate_hz must be a positive number, got {self.rate_hz}")
         if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
             raise ValueError(f"substeps must be a positive integer, got {self.substeps}")
+        if not (self.max_velocity > 0.0):
+            raise ValueError(f"max_velocity must be > 0, got {self.max_velocity}")
         for name in ("brake_engage_delay", "brake_release_delay", "encoder_resolution"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):

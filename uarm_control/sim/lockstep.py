@@ -25,25 +25,41 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Mapping, Sequence
 
+from ..contract import ACTUATORS_RESETS_PREFIX
 from .config import checked_vector
 from .rig import RigSimulator
 
-__all__ = ["checked_vector", "checked_command", "DisturbanceVerdict", "LockstepRules", "ActuatorStatus", "actuator_status",
-           "requests_registered", "StampGate"]
+__all__ = ["checked_vector", "checked_command", "checked_disturbance", "AnswerVerdict", "LockstepRules", "ActuatorStatus", "actuator_status",
+           "requests_registered", "actuator_fault", "StampGate"]
 
 
-def checked_command(data: Sequence[float], motor_mask: Sequence[float]) -> list[float]:
+def checked_command(data: Sequence[float], motor_mask: Sequence[float],
+                    largest: Sequence[float] | None = None) -> list[float]:
     """A ``/effort_controller/commands`` message's torques: entries of joints whose motor is off are
-    ignored (NaN included) and read as 0; any other wrong length or non-finite entry raises
-    ``ValueError`` (the whole command is rejected)."""
+    ignored (NaN included) and read as 0; a wrong length, a non-finite entry or one beyond
+    ``largest[i]`` (N·m) raises ``ValueError`` (the whole command is rejected; below ``largest`` the
+    amplifier saturates it)."""
     values = list(data)
     if len(values) == len(motor_mask):
         values = [v if motor_mask[i] else 0.0 for i, v in enumerate(values)]
-    return checked_vector(values, len(motor_mask), "command")
+    values = checked_vector(values, len(motor_mask), "command")
+    if largest is not None:
+        beyond = [i for i, (v, m) in enumerate(zip(values, largest)) if abs(v) > m]
+        if beyond:
+            raise ValueError(f"command entries {beyond} exceed {[largest[i] for i in beyond]} N m: {values}")
+    return values
 
 
-class DisturbanceVerdict(Enum):
-    """What :meth:`LockstepRules.offer_disturbance` did with a disturbance."""
+def checked_disturbance(data: Sequence[float], n: int, largest: float) -> list[float]:
+    """A ``/uarm/disturbance`` message's torques; ``ValueError`` if malformed or beyond ``largest`` N·m."""
+    values = checked_vector(data, n, "disturbance")
+    if any(abs(v) > largest for v in values):
+        raise ValueError(f"disturbance exceeds max_disturbance {largest:g} N m: {values}")
+    return values
+
+
+class AnswerVerdict(Enum):
+    """What :meth:`LockstepRules.offer_disturbance` / :meth:`~LockstepRules.offer_command` did."""
 
     APPLIED = "applied"
     """Taken as the disturbance of the current step (and held after it, until replaced)."""
@@ -85,20 +101,24 @@ class LockstepRules:
         """The stamp (ns) of the current state."""
         return self.time_base_ns + self.sim.time_ns
 
-    def offer_command(self, command: list[float]) -> None:
-        """A checked command (:func:`checked_vector`) arrived: it answers the current step."""
+    def offer_command(self, command: list[float], stamp_ns: int | None = None) -> AnswerVerdict:
+        """A checked command arrived, stamped with the state it answers (``None``: unstamped, any
+        client): it answers the current step unless it is stamped with another one (stale)."""
+        if stamp_ns is not None and stamp_ns != self.stamp_ns:
+            return AnswerVerdict.OTHER_STEP
         self.command = command
         self.command_ready = True
+        return AnswerVerdict.APPLIED
 
-    def offer_disturbance(self, disturbance: list[float], stamp_ns: int | None) -> DisturbanceVerdict:
+    def offer_disturbance(self, disturbance: list[float], stamp_ns: int | None) -> AnswerVerdict:
         """A checked disturbance arrived, stamped with the state it answers (``None``: unstamped)."""
         if stamp_ns is not None:
             self.stamped_disturbance_seen = True
             if stamp_ns != self.stamp_ns:
-                return DisturbanceVerdict.OTHER_STEP
+                return AnswerVerdict.OTHER_STEP
         self.disturbance = disturbance
         self.disturbance_ready = True
-        return DisturbanceVerdict.APPLIED
+        return AnswerVerdict.APPLIED
 
     def waiting_for_disturbance(self, disturbance_publishers: int) -> bool:
         """The current step still needs its stamped disturbance answer."""
@@ -133,15 +153,31 @@ class ActuatorStatus:
     """``velocity[i]``: a brake change of joint i waits for its delay."""
     motor_enabled: tuple[float, ...]
     """``effort[i]``: joint i's motor is enabled."""
+    resets: int = 0
+    """How many times the rig was reset (``header.frame_id = "resets=<n>"``)."""
+
+    @property
+    def frame_id(self) -> str:
+        return f"{ACTUATORS_RESETS_PREFIX}{self.resets}"
+
+    @staticmethod
+    def resets_from(frame_id: str) -> int | None:
+        """The reset count in a ``frame_id``, ``None`` if it carries none."""
+        if not frame_id.startswith(ACTUATORS_RESETS_PREFIX):
+            return None
+        try:
+            return int(frame_id[len(ACTUATORS_RESETS_PREFIX):])
+        except ValueError:
+            return None
 
 
-def actuator_status(sim: RigSimulator, stamp_ns: int) -> ActuatorStatus:
+def actuator_status(sim: RigSimulator, stamp_ns: int, resets: int = 0) -> ActuatorStatus:
     """What the plant publishes on ``/uarm/actuators`` for the rig's current state."""
     n = sim.n
     return ActuatorStatus(int(stamp_ns), tuple(sim.joint_names),
                           tuple(1.0 if sim.brake_state(j) else 0.0 for j in range(n)),
                           tuple(1.0 if sim.brake_pending(j) else 0.0 for j in range(n)),
-                          tuple(float(v) for v in sim.motor_mask))
+                          tuple(float(v) for v in sim.motor_mask), int(resets))
 
 
 def requests_registered(status: ActuatorStatus, stamp_ns: int, requests: Mapping[str, bool]) -> bool:
@@ -156,6 +192,23 @@ def requests_registered(status: ActuatorStatus, stamp_ns: int, requests: Mapping
         if not (status.brake_pending[i] == 1.0 or (status.brake_engaged[i] == 1.0) == engage):
             return False
     return True
+
+
+def actuator_fault(status: ActuatorStatus, brakes: Mapping[str, bool], motors: Sequence[str]) -> str | None:
+    """Why ``status`` contradicts what a running controller needs (``brakes``: ``{joint: engaged}``,
+    ``motors``: joints whose motor must be on), ``None`` if it does not. A brake still switching
+    (pending) is not a contradiction."""
+    names = list(status.names)
+    for joint in motors:
+        if joint in names and status.motor_enabled[names.index(joint)] != 1.0:
+            return f"{joint} motor disabled by someone else"
+    for joint, engaged in brakes.items():
+        if joint not in names:
+            continue
+        i = names.index(joint)
+        if status.brake_pending[i] != 1.0 and (status.brake_engaged[i] == 1.0) != engaged:
+            return f"{joint} brake {'released' if engaged else 'engaged'} by someone else"
+    return None
 
 
 class StampGate:

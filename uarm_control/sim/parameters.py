@@ -5,6 +5,7 @@ the ROS-free experiment does the same with the same values, so both run the same
 """
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
 
 from ..contract import LOCKSTEP, MODELS, PLANT_MODES, UARM2, ParameterSpec, split_names
@@ -12,7 +13,11 @@ from ..models import build_model, default_payload
 from .config import DEFAULT_ENCODER_RESOLUTION, RigConfig
 from .rig import RigSimulator
 
-__all__ = ["MODEL_PARAMETER", "plant_parameter_specs", "plant_parameter_defaults", "rig_from"]
+#: Plant parameters that must be positive and finite (checked at start-up, with the name).
+POSITIVE_PARAMETERS = ("rate_hz", "watchdog_timeout", "republish_period", "service_timeout", "gil_switch_interval",
+                       "max_velocity", "max_disturbance", "max_command_ratio")
+
+__all__ = ["POSITIVE_PARAMETERS", "MODEL_PARAMETER", "plant_parameter_specs", "plant_parameter_defaults", "rig_from"]
 
 #: Declared first: the other parameters' defaults depend on the model.
 MODEL_PARAMETER = ParameterSpec("model", UARM2, f"{', '.join(MODELS)} (seeds 000, 001, 004)")
@@ -50,7 +55,14 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
                       "low-pass cutoff of the differenced-encoder velocity (Hz)"),
         ParameterSpec("brake_engage_delay", RigConfig.brake_engage_delay, "brake engagement delay (s)"),
         ParameterSpec("brake_release_delay", RigConfig.brake_release_delay, "brake release delay (s)"),
-        ParameterSpec("watchdog_timeout", 0.1, "realtime: zero torque if no command for this long (s)"),
+        ParameterSpec("max_velocity", RigConfig.max_velocity,
+                      "emergency stop when a joint is faster than this (rad/s); cleared by /uarm/reset"),
+        ParameterSpec("max_disturbance", 100.0, "a disturbance entry beyond this (N m) is rejected as malformed"),
+        ParameterSpec("max_command_ratio", 10.0,
+                      "a command entry beyond this times the joint's torque limit is rejected as malformed "
+                      "(below it the amplifier saturates it)"),
+        ParameterSpec("watchdog_timeout", 0.05,
+                      "realtime: after this long without a command (s), zero torque and every brake engaged"),
         ParameterSpec("republish_period", 0.1, "lockstep: re-publish the waiting state this often (wall s)"),
         ParameterSpec("service_timeout", 5.0, "longest wait for a brake change before answering (wall s)"),
         ParameterSpec("gil_switch_interval", 0.0001,
@@ -81,6 +93,9 @@ def rig_from(values: Mapping[str, Any]) -> RigSimulator:
         raise ValueError(f"joint_names {values['joint_names']} do not match model {model_name!r}: {expected_names}")
     if values["mode"] not in PLANT_MODES:
         raise ValueError(f"mode must be one of {PLANT_MODES}, got {values['mode']!r}")
+    for name in POSITIVE_PARAMETERS:
+        if name in values and not (float(values[name]) > 0.0 and math.isfinite(float(values[name]))):
+            raise ValueError(f"{name} must be a positive number, got {values[name]!r}")
     config = RigConfig(
         model=model_name, rate_hz=float(values["rate_hz"]), substeps=int(values["substeps"]),
         ideal=bool(values["ideal"]), gravity=float(values["gravity"]), payload_mass=float(values["payload_mass"]),
@@ -89,7 +104,7 @@ def rig_from(values: Mapping[str, Any]) -> RigSimulator:
         torque_limit=tuple(values["torque_limit"]), encoder_resolution=float(values["encoder_resolution"]),
         velocity_cutoff_hz=float(values["velocity_cutoff_hz"]),
         brake_engage_delay=float(values["brake_engage_delay"]),
-        brake_release_delay=float(values["brake_release_delay"]))
+        brake_release_delay=float(values["brake_release_delay"]), max_velocity=float(values["max_velocity"]))
     return RigSimulator(config, configuration=values["configuration"],
                         brakes_engaged=split_names(values["brakes_engaged"]),
                         initial_positions=values["initial_positions"])

@@ -133,6 +133,8 @@ class RigSimulator:
         self._pending: list[_BrakeEvent] = []
         self._applied = [0.0] * self.n
         self.brake_energy_loss = 0.0
+        #: Why the rig stopped itself (emergency stop), ``None`` while it runs; cleared by :meth:`reset`.
+        self.estop_cause: str | None = None
         self.brake_revision += 1
         self._update_free_set()
         self._sense()
@@ -311,9 +313,55 @@ class RigSimulator:
         return self.measurement()
 
     def advance(self, command: Sequence[float], disturbance: Sequence[float] | None = None) -> None:
-        """:meth:`step` without building a :class:`Measurement` (the plant node's hot path)."""
+        """:meth:`step` without building a :class:`Measurement` (the plant node's hot path).
+
+        Never fails on the physics: a numerical failure, a non-finite state or a joint faster than
+        ``max_velocity`` triggers :meth:`emergency_stop` (the state is that of the period's start,
+        plant time goes on). Stopped, the rig only lets time pass.
+        """
         command = self._checked_list(command, "command")
         tau_d = self._checked_list(disturbance, "disturbance") if disturbance is not None else None
+        if self.estop_cause is not None:
+            self._idle_period()
+            return
+        saved = (self._q, self._qd, self._tick, list(self._pending), self.held.copy())
+        try:
+            self._integrate(command, tau_d)
+            self._check_state()
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
+            self._q, self._qd, self._tick, self._pending, held = saved
+            self.held[:] = held
+            self._update_free_set()
+            self.emergency_stop(f"{type(error).__name__}: {error}")
+            self._idle_period()
+
+    def _check_state(self) -> None:
+        if not all(math.isfinite(x) for x in self._q) or not all(math.isfinite(x) for x in self._qd):
+            raise ArithmeticError(f"non-finite state q={self._q}, qd={self._qd}")
+        fastest = max(abs(x) for x in self._qd)
+        if fastest > self.config.max_velocity:
+            raise ArithmeticError(f"joint speed {fastest:.3g} rad/s exceeds max_velocity "
+                                  f"{self.config.max_velocity:g} rad/s")
+
+    def emergency_stop(self, cause: str) -> None:
+        """Stop at once: every brake engaged, velocities zero, motor torque zero, until :meth:`reset`."""
+        if self.estop_cause is None:
+            self.estop_cause = cause
+        self._pending = []
+        self.held[:] = True
+        self._qd = [0.0] * self.n
+        self._applied = [0.0] * self.n
+        self.brake_revision += 1
+        self._update_free_set()
+
+    def _idle_period(self) -> None:
+        """One period of a stopped rig: time passes, nothing moves, no torque."""
+        self._tick += self.substeps
+        self.step_index += 1
+        self._applied = [0.0] * self.n
+        self._sense()
+
+    def _integrate(self, command: list[float], tau_d: list[float] | None) -> None:
         applied = motor_torque(command, self._motor_mask_list, self._limit_list)
         force = applied if tau_d is None else [a + d for a, d in zip(applied, tau_d)]
         for _ in range(self.substeps):

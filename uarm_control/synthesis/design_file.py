@@ -1,4 +1,5 @@
 """Thefrom ..contract import H2, H2HINF, MU, UARM_JOINTS
+from .lti import SS, lft_lower
  design file of ``INTERFACES.md`` (``design --json PATH``): writer, reader, typed loader.
 
 Layout (JSON, matrices as nested lists, row-major)::
@@ -43,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..contract import H2, H2HINF, MU, UARM_JOINTS
+from .lti import SS, lft_lower
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SIGN_CONVENTION", "DesignFileError",
            "design_to_dict", "write_design_file", "read_design_file", "validate_design",
@@ -301,6 +303,8 @@ def read_design_file(path: str | os.PathLike) -> dict:
     except FileNotFoundError:
         raise DesignFileError(f"design file {path} does not exist (run 'design --json "
                               f"{path}')") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DesignFileError(f"design file {path} cannot be read: {exc}") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -361,6 +365,30 @@ class DiscreteController:
         return u, self.A @ x + self.B @ y
 
 
+def _check_closed_loop(pdat: dict, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, dt: float,
+                       phase: int, method: str) -> None:
+    """Refuse a controller that does not stabilize the discrete design plant stored beside it."""
+    stored = pdat.get("discrete_plant")
+    if not stored:
+        return  # an older file without it: the node's own checks remain
+    part = stored["partition"]
+    ny, nu, nx = int(part["ny"]), int(part["nu"]), int(part.get("nx", len(stored["A"])))
+    nw = len(stored["B"][0]) - nu if stored["B"] else 0
+    nz = len(stored["C"]) - ny
+    P = SS(_mat(stored["A"], (nx, nx)), _mat(stored["B"], (nx, nw + nu)), _mat(stored["C"], (nz + ny, nx)),
+           _mat(stored["D"], (nz + ny, nw + nu)), float(stored.get("dt", dt)))
+    K = SS(A, B, C, D, dt)
+    try:
+        loop = lft_lower(P, K, ny, nu)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise DesignFileError(f"controller {method!r} phase {phase}: cannot close the loop with the stored "
+                              f"plant: {exc}") from None
+    radius = float(np.max(np.abs(np.linalg.eigvals(loop.A)))) if loop.A.size else 0.0
+    if not radius < 1.0:
+        raise DesignFileError(f"controller {method!r} phase {phase} does not stabilize its stored discrete plant "
+                              f"(closed-loop spectral radius {radius:.4g} >= 1): refusing to run it")
+
+
 def available_controllers(path: str | os.PathLike) -> list[tuple[int, str]]:
     """``(phase, method)`` pairs present in a design file."""
     data = read_design_file(path)
@@ -409,6 +437,7 @@ def load_discrete_controller(path: str | os.PathLike | dict, phase: int, method:
         raise DesignFileError(f"controller {method!r} phase {phase} was designed for "
                               f"dt = {kdt} s, the node runs at {dt} s: run "
                               f"'design --dt {dt}'")
+    _check_closed_loop(pdat, A, B, C, D, kdt, phase, method)
     par = pdat["parameters"]
     g = e["gamma"]
     return DiscreteController(

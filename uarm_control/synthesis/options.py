@@ -1,6 +1,7 @@
 """Options of a design run (:class:`DesignOptions`); the defaults reproduce the documented choices."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 __all__ = ["DesignOptions"]
@@ -60,3 +61,27 @@ class DesignOptions:
     prewarp: float | None = None
     lmi_crosscheck: bool = True
     timeout: float = 60.0
+
+    def __post_init__(self) -> None:
+        """Refuse options that make no design, with the option's name (``design`` turns the
+        ``ValueError`` into one line and exit status 2)."""
+        def positive(name: str, value: float, upper: float = math.inf) -> None:
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0.0 < value < upper):
+                bound = "" if math.isinf(upper) else f" and < {upper:g}"
+                raise ValueError(f"{name} must be a finite number > 0{bound}, got {value!r}")
+        positive("dt", self.dt, 0.1)   # a 10 Hz loop is already far below the weights' bandwidths
+        positive("kv_phase1", self.kv_phase1)
+        if self.eps is not None:
+            positive("eps", self.eps, 1.0)  # F_e(0) = 1/eps: eps >= 1 asks for no low-frequency gain
+        positive("hinf_rtol", self.hinf_rtol, 1.0)
+        if not (math.isfinite(self.hinf_margin) and self.hinf_margin >= 0.0):
+            raise ValueError(f"hinf_margin must be a finite number >= 0, got {self.hinf_margin!r}")
+        if not (math.isfinite(self.mixed_margin) and self.mixed_margin >= 0.0):
+            raise ValueError(f"mixed_margin must be a finite number >= 0, got {self.mixed_margin!r}")
+        positive("beta", self.beta)
+        positive("phase2_e2", self.phase2_e2, 1e3)
+        positive("sd_tolerance", self.sd_tolerance)
+        positive("timeout", self.timeout)
+        if self.prewarp is not None:
+            positive("prewarp", self.prewarp, math.pi / self.dt)  # below the Nyquist frequency
+
