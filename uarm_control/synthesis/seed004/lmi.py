@@ -1,0 +1,209 @@
+"""LMI synthesis of seed 004: problems (14) and (22) by the change of variables of
+Scherer, Gahinet & Chilali (1997), solved with cvxpy.
+
+With the closed-loop Lyapunov matrix ``𝒫 = [[Y, N], [Nᵀ, ∗]]``, ``𝒫⁻¹ = [[X, M], [Mᵀ, ∗]]``,
+``M Nᵀ = I − X Y`` and the new variables
+
+.. math::  \\hat A = N A_K M^T + N B_K C_y X + Y B_u C_K M^T + Y (A + B_u D_K C_y) X, \\quad
+           \\hat B = N B_K + Y B_u D_K, \\quad \\hat C = C_K M^T + D_K C_y X, \\quad
+           \\hat D = D_K,
+
+every bounded-real inequality (8) on a channel ``(B_j, C_j, D_j)`` of the closed loop, with
+the *same* ``𝒫`` (the Lyapunov shaping paradigm), becomes linear in ``(X, Y, Â, B̂, Ĉ, D̂, γ)``:
+
+.. math::  \\begin{pmatrix} \\mathcal A + \\mathcal A^T & \\mathcal B_j & \\mathcal C_j^T \\\\
+           \\mathcal B_j^T & -\\gamma_j I & \\mathcal D_j^T \\\\
+           \\mathcal C_j & \\mathcal D_j & -\\gamma_j I \\end{pmatrix} \\prec 0, \\qquad
+           \\begin{pmatrix} X & I \\\\ I & Y \\end{pmatrix} \\succ 0.
+
+* problem (14): one channel ``w → z`` with ``γ`` minimised (14c), and with ``robust=True`` the
+  robust-stability channel ``w_Δ → z_Δ`` through ``κ L`` and ``R`` at level 1 (14d);
+* problem (22) (``formulation="mixed"``): ``‖W_P S‖∞ < γ`` minimised, ``‖M_S S‖∞ < 1``,
+  ``‖W_u K S‖∞ < 1``, ``‖W_T T‖∞ < 1``, each a channel ``w → z_i`` of the same ``𝒫``, and (14d).
+
+The LMIs are solved on a diagonally balanced copy of the plant (``tb01id``); the controller is
+mapped back. Strict inequalities are ``≼ −ε I``. The bound γ the solver returns is *not*
+reported as the design's γ: :mod:`.analysis` recomputes every norm from the controller.
+"""
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+from ..lti import SS, ss_balance
+from .plant import GeneralizedPlant004, input_weighted_plant
+
+__all__ = ["LmiResult", "LmiInfeasibleError", "lmi_hinf_synthesis", "FORMULATIONS"]
+
+FORMULATIONS = ("mixed", "single")
+
+
+class LmiInfeasibleError(RuntimeError):
+    """The LMI problem is infeasible (e.g. a fixed γ below the achievable) or the solver failed."""
+
+
+@dataclass
+class LmiResult:
+    """Result of :func:`lmi_hinf_synthesis` (``gamma_solver`` is the solver's bound only)."""
+
+    K: SS
+    gamma_solver: float
+    status: str
+    solver: str
+    seconds: float
+    robust: bool
+    formulation: str
+    kappa: float
+
+
+def _sym(M):
+    return (M + M.T) / 2
+
+
+def _brl(AA, Bj, Cj, Dj, g, eps):
+    """Bounded-real LMI of one channel at level ``g`` (a cvxpy expression or a float)."""
+    nw, nz = Bj.shape[1], Cj.shape[0]
+    n2 = AA.shape[0]
+    gw = g * np.eye(nw) if isinstance(g, float) else g * np.eye(nw)
+    gz = g * np.eye(nz) if isinstance(g, float) else g * np.eye(nz)
+    M = cp.bmat([[AA + AA.T, Bj, Cj.T], [Bj.T, -gw, Dj.T], [Cj, Dj, -gz]])
+    return _sym(M) << -eps * np.eye(n2 + nw + nz)
+
+
+def _synthesis_data(gp: GeneralizedPlant004, formulation: str) -> tuple[SS, list, int]:
+    """Synthesis plant, channels ``(input columns, output rows)`` (the first is the objective)
+    and ``n_w``: for (22) :func:`.plant.input_weighted_plant`, for (14) ``augw``'s plant."""
+    if formulation == "single":
+        return gp.P, [(list(range(gp.nw)), list(range(gp.nz)))], gp.nw
+    P, channels = input_weighted_plant(gp)
+    return P, channels, 2
+
+
+def _problem(P: SS, L: np.ndarray, R: np.ndarray, channels: list, nw: int, robust: bool,
+             gamma: float | None, eps: float):
+    """The cvxpy problem in the variables of Scherer et al. (1997) on the (balanced) data."""
+    nu, ny = 1, 1
+    n, nz = P.nx, P.noutputs - ny
+    A, B1, B2 = P.A, P.B[:, :nw], P.B[:, nw:]
+    C1, C2 = P.C[:nz], P.C[nz:]
+    D11, D12, D21 = P.D[:nz, :nw], P.D[:nz, nw:], P.D[nz:, :nw]
+    V = dict(X=cp.Variable((n, n), symmetric=True), Y=cp.Variable((n, n), symmetric=True),
+             Ah=cp.Variable((n, n)), Bh=cp.Variable((n, ny)), Ch=cp.Variable((nu, n)),
+             Dh=cp.Variable((nu, ny)))
+    X, Y, Ah, Bh, Ch, Dh = (V[k] for k in ("X", "Y", "Ah", "Bh", "Ch", "Dh"))
+    I = np.eye(n)
+    AA = cp.bmat([[A @ X + B2 @ Ch, A + B2 @ Dh @ C2], [Ah, Y @ A + Bh @ C2]])
+    BB = cp.bmat([[B1 + B2 @ Dh @ D21], [Y @ B1 + Bh @ D21]])
+    CC = cp.bmat([[C1 @ X + D12 @ Ch, C1 + D12 @ Dh @ C2]])
+    DD = D11 + D12 @ Dh @ D21
+    g = cp.Variable(nonneg=True) if gamma is None else float(gamma)
+    cons = [_sym(cp.bmat([[X, I], [I, Y]])) >> eps * np.eye(2 * n)]
+    for j, (cols, rows) in enumerate(channels):
+        cons.append(_brl(AA, BB[:, cols], CC[rows, :], DD[rows, :][:, cols],
+                         g if j == 0 else 1.0, eps))
+    if robust:      # (14d): w_Δ → z_Δ at level 1, with the same 𝒫
+        BL = cp.bmat([[L], [Y @ L]])
+        CR = cp.bmat([[R @ X, R]])
+        cons.append(_brl(AA, BL, CR, np.zeros((1, 1)), 1.0, eps))
+    obj = cp.Minimize(g) if gamma is None else cp.Minimize(0)
+    return cp.Problem(obj, cons), V, g
+
+
+def _solve(prob: "cp.Problem", solver: str) -> str:
+    """Solve with a short ladder of settings; the final status."""
+    status = "not solved"
+    ladder = ({}, {"static_regularization_constant": 1e-7, "max_iter": 400}) \
+        if solver == "CLARABEL" else ({},)
+    for settings in ladder:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=solver, **settings)
+            status = prob.status
+        except cp.error.SolverError as exc:
+            status = f"solver error: {exc}"
+            continue
+        if status in ("optimal", "optimal_inaccurate"):
+            break
+    return status
+
+
+def _controller(P: SS, V: dict, nw: int, nz: int) -> SS:
+    """``(A_K, B_K, C_K, D_K)`` from the optimal variables (``N = I``, ``M = I − X Y``)."""
+    A, B2, C2 = P.A, P.B[:, nw:], P.C[nz:]
+    X, Y = V["X"].value, V["Y"].value
+    Ah, Bh, Ch, Dk = V["Ah"].value, V["Bh"].value, V["Ch"].value, V["Dh"].value
+    Mt = (np.eye(P.nx) - X @ Y).T
+    Mti = np.linalg.inv(Mt)
+    Bk = Bh - Y @ B2 @ Dk
+    Ck = (Ch - Dk @ C2 @ X) @ Mti
+    Ak = (Ah - Bk @ C2 @ X - Y @ B2 @ Ck @ Mt - Y @ (A + B2 @ Dk @ C2) @ X) @ Mti
+    return SS(Ak, Bk, Ck, Dk)
+
+
+def lmi_hinf_synthesis(gp: GeneralizedPlant004, *, robust: bool = True,
+                       formulation: str = "mixed", kappa: float | None = None,
+                       gamma: float | None = None, solver: str = "CLARABEL",
+                       eps: float = 1e-6, balance: bool = True) -> LmiResult:
+    """Full-order output-feedback controller of problem (14) or (22), optionally with (14d).
+
+    Parameters
+    ----------
+    gp : GeneralizedPlant004
+        The generalized plant with its uncertainty channel (:func:`.plant.generalized_plant`).
+    robust : bool
+        Add the robust-stability LMI (14d) (controller ``K``); ``False`` gives ``K̂``.
+    formulation : {'mixed', 'single'}
+        ``'mixed'``: problem (22); ``'single'``: problem (14c) on all of ``z``.
+    kappa : float, optional
+        Scaling of ``L`` in (14d), ``0 < κ ≤ 1`` (default the seed's 0.75).
+    gamma : float, optional
+        Fixed γ: a feasibility problem instead of minimising γ.
+    solver : str
+        A cvxpy SDP solver (``'CLARABEL'``, ``'SCS'``).
+
+    Returns
+    -------
+    LmiResult
+        The controller for ``u = K y`` (``y = e = w − q_m``), order ``n_x`` of the plant.
+
+    Raises
+    ------
+    ValueError
+        Unknown formulation, κ outside ``(0, 1]``, γ not positive.
+    LmiInfeasibleError
+        Infeasible problem or solver failure.
+    """
+    if formulation not in FORMULATIONS:
+        raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
+    kappa = 0.75 if kappa is None else float(kappa)
+    if not (0.0 < kappa <= 1.0):
+        raise ValueError(f"need 0 < kappa <= 1, got {kappa}")
+    if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
+        raise ValueError(f"gamma must be positive, got {gamma}")
+    t0 = time.perf_counter()
+    P, channels, nw = _synthesis_data(gp, formulation)
+    Pfull = SS(P.A, np.hstack([kappa * gp.L, P.B]), np.vstack([gp.R, P.C]),
+               np.zeros((P.noutputs + 1, P.ninputs + 1)))
+    d = ss_balance(Pfull)[1] if balance else np.ones(P.nx)
+    T, Ti = np.diag(d), np.diag(1.0 / d)
+    # x = T x̄: Ā = T⁻¹ A T, B̄ = T⁻¹ B, C̄ = C T (tb01id scales A by D⁻¹ A D)
+    Pb = SS(Ti @ P.A @ T, Ti @ P.B, P.C @ T, P.D)
+    Lb, Rb = Ti @ (kappa * gp.L), gp.R @ T
+    prob, V, g = _problem(Pb, Lb, Rb, channels, nw, robust, gamma, eps)
+    status = _solve(prob, solver)
+    if status not in ("optimal", "optimal_inaccurate"):
+        what = "(14)" if formulation == "single" else "(22)"
+        raise LmiInfeasibleError(f"LMI problem {what}{' with (14d)' if robust else ''} "
+                                 f"infeasible or failed ({solver}): {status}"
+                                 + (f" at fixed gamma = {gamma}" if gamma is not None else ""))
+    Kb = _controller(Pb, V, nw, Pb.noutputs - 1)
+    # controller states x_K are unaffected by the plant's scaling (N = I in scaled coordinates)
+    gs = float(g.value) if gamma is None else float(gamma)
+    return LmiResult(K=Kb, gamma_solver=gs, status=status, solver=solver,
+                     seconds=time.perf_counter() - t0, robust=robust,
+                     formulation=formulation, kappa=kappa)
