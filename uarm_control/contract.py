@@ -139,3 +139,8 @@ def parameter_defaults(specs: list[ParameterSpec] | tuple[ParameterSpec, ...]) -
 def split_names(text: str) -> list[str]:
     """``"joint1, joint3"`` → ``["joint1", "joint3"]`` (empty entries dropped)."""
     return [part.strip() for part in text.split(",") if part.strip()]
+
+# -- seed 004's synthesis methods (design --seed 004) ----------------------------------------------
+#: ``K`` of problem (22) with the robust-stability LMI (14d), and ``K̂`` without it.
+LMI_HINF, LMI_HINF_NOMINAL = "lmi_hinf", "lmi_hinf_nominal"
+SEED004_METHODS: tuple[str, ...] = (LMI_HINF, LMI_HINF_NOMINAL)

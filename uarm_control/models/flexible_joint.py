@@ -14,11 +14,13 @@ and motor friction are ``F(qd)``.
 from __future__ import annotations
 
 import math
+
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import seed004
 from ..contract import FLEXIBLE_JOINT_JOINTS
 from .base import FloatArray, RobotModel
 
@@ -27,16 +29,16 @@ JOINT_NAMES = FLEXIBLE_JOINT_JOINTS
 
 @dataclass(frozen=True)
 class FlexibleJointParameters:
-    """Seed 004, Table 1."""
+    """Seed 004, Table 1 (:data:`uarm_control.seed004.TABLE_1`)."""
 
-    J_a: float = 0.042
-    J_m: float = 0.005
-    Psi: float = 220.0 * math.pi / 60.0 / 180.0  # 220 arc-minutes, in rad
-    k_high: float = 100.0
-    k_low: float = 100.0 / 6.0
-    d: float = 0.08
-    f_m: float = 0.006
-    torque_limit: float = 20.0
+    J_a: float = seed004.TABLE_1["J_a"]
+    J_m: float = seed004.TABLE_1["J_m"]
+    Psi: float = seed004.TABLE_1["Psi"]  # 220 arc-minutes, in rad
+    k_high: float = seed004.TABLE_1["k_high"]
+    k_low: float = seed004.TABLE_1["k_low"]
+    d: float = seed004.TABLE_1["d"]
+    f_m: float = seed004.TABLE_1["f_m"]
+    torque_limit: float = seed004.TORQUE_LIMIT
 
     @property
     def m_k(self) -> float:
