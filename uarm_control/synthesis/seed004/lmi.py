@@ -21,8 +21,12 @@ the *same* ``𝒫`` (the Lyapunov shaping paradigm), becomes linear in ``(X, Y, 
 * problem (22) (``formulation="mixed"``): ``‖W_P S‖∞ < γ`` minimised, ``‖M_S S‖∞ < 1``,
   ``‖W_u K S‖∞ < 1``, ``‖W_T T‖∞ < 1``, each a channel ``w → z_i`` of the same ``𝒫``, and (14d).
 
-The LMIs are solved on a diagonally balanced copy of the plant (``tb01id``); the controller is
-mapped back. Strict inequalities are ``≼ −ε I``. The bound γ the solver returns is *not*
+The LMIs are solved in the contragredient coordinates of a Riccati reference design
+(:mod:`.conditioning`; ``coordinates="riccati"``, the default) or on a diagonally balanced copy
+of the plant (``"tb01id"``); the controller's states are not affected. The factors of
+``M Nᵀ = I − X Y`` are taken from its SVD (``M = U Σ^{1/2}``, ``N = V Σ^{1/2}``): with the
+seed's weight ``X Y`` reaches ~10¹⁰ and the textbook choice ``N = I`` returns controllers that
+do not even stabilise. Strict inequalities are ``≼ −ε I``. The bound γ the solver returns is *not*
 reported as the design's γ: :mod:`.analysis` recomputes every norm from the controller.
 """
 from __future__ import annotations
@@ -35,11 +39,14 @@ import cvxpy as cp
 import numpy as np
 
 from ..lti import SS, ss_balance
+from .conditioning import contragredient_coordinates
 from .plant import GeneralizedPlant004, input_weighted_plant
 
-__all__ = ["LmiResult", "LmiInfeasibleError", "lmi_hinf_synthesis", "FORMULATIONS"]
+__all__ = ["LmiResult", "LmiInfeasibleError", "lmi_hinf_synthesis", "FORMULATIONS",
+           "COORDINATES"]
 
 FORMULATIONS = ("mixed", "single")
+COORDINATES = ("riccati", "tb01id", "none")
 
 
 class LmiInfeasibleError(RuntimeError):
@@ -48,10 +55,15 @@ class LmiInfeasibleError(RuntimeError):
 
 @dataclass
 class LmiResult:
-    """Result of :func:`lmi_hinf_synthesis` (``gamma_solver`` is the solver's bound only)."""
+    """Result of :func:`lmi_hinf_synthesis` (``gamma_solver`` is the solver's bound only).
+
+    ``gamma_min`` is the minimised γ of (14a); ``gamma_solver`` the level certified for the
+    returned controller (``(1 + recenter) γ_min`` after re-centring).
+    """
 
     K: SS
     gamma_solver: float
+    gamma_min: float
     status: str
     solver: str
     seconds: float
@@ -64,13 +76,16 @@ def _sym(M):
     return (M + M.T) / 2
 
 
-def _brl(AA, Bj, Cj, Dj, g, eps):
-    """Bounded-real LMI of one channel at level ``g`` (a cvxpy expression or a float)."""
+def _brl(AA, Bj, Cj, Dj, g, eps, XI=None, decay=0.0):
+    """Bounded-real LMI of one channel at level ``g`` and margin ``eps`` (floats or cvxpy);
+    with ``decay = α > 0`` the Lyapunov term is ``𝒜 + 𝒜ᵀ + 2α [[X, I], [I, Y]]`` (all
+    closed-loop poles left of ``−α``)."""
     nw, nz = Bj.shape[1], Cj.shape[0]
     n2 = AA.shape[0]
-    gw = g * np.eye(nw) if isinstance(g, float) else g * np.eye(nw)
-    gz = g * np.eye(nz) if isinstance(g, float) else g * np.eye(nz)
-    M = cp.bmat([[AA + AA.T, Bj, Cj.T], [Bj.T, -gw, Dj.T], [Cj, Dj, -gz]])
+    gw = g * np.eye(nw)
+    gz = g * np.eye(nz)
+    lyap = AA + AA.T if not decay else AA + AA.T + 2.0 * decay * XI
+    M = cp.bmat([[lyap, Bj, Cj.T], [Bj.T, -gw, Dj.T], [Cj, Dj, -gz]])
     return _sym(M) << -eps * np.eye(n2 + nw + nz)
 
 
@@ -84,8 +99,12 @@ def _synthesis_data(gp: GeneralizedPlant004, formulation: str) -> tuple[SS, list
 
 
 def _problem(P: SS, L: np.ndarray, R: np.ndarray, channels: list, nw: int, robust: bool,
-             gamma: float | None, eps: float):
-    """The cvxpy problem in the variables of Scherer et al. (1997) on the (balanced) data."""
+             gamma: float | None, eps: float, center: bool = False, decay: float = 0.0):
+    """The cvxpy problem in the variables of Scherer et al. (1997) on the (balanced) data.
+
+    ``gamma=None``: minimise γ. Fixed ``gamma`` and ``center``: maximise the common margin
+    ``t ∈ [eps, 1]`` of all the inequalities (an interior point: well-conditioned ``I − X Y``).
+    """
     nu, ny = 1, 1
     n, nz = P.nx, P.noutputs - ny
     A, B1, B2 = P.A, P.B[:, :nw], P.B[:, nw:]
@@ -101,15 +120,21 @@ def _problem(P: SS, L: np.ndarray, R: np.ndarray, channels: list, nw: int, robus
     CC = cp.bmat([[C1 @ X + D12 @ Ch, C1 + D12 @ Dh @ C2]])
     DD = D11 + D12 @ Dh @ D21
     g = cp.Variable(nonneg=True) if gamma is None else float(gamma)
-    cons = [_sym(cp.bmat([[X, I], [I, Y]])) >> eps * np.eye(2 * n)]
+    eps_floor = eps
+    t = cp.Variable() if center else eps
+    XI = cp.bmat([[X, I], [I, Y]])
+    cons = [_sym(XI) >> t * np.eye(2 * n)]
+    eps = t
     for j, (cols, rows) in enumerate(channels):
         cons.append(_brl(AA, BB[:, cols], CC[rows, :], DD[rows, :][:, cols],
-                         g if j == 0 else 1.0, eps))
+                         g if j == 0 else 1.0, eps, XI, decay))
     if robust:      # (14d): w_Δ → z_Δ at level 1, with the same 𝒫
         BL = cp.bmat([[L], [Y @ L]])
         CR = cp.bmat([[R @ X, R]])
-        cons.append(_brl(AA, BL, CR, np.zeros((1, 1)), 1.0, eps))
-    obj = cp.Minimize(g) if gamma is None else cp.Minimize(0)
+        cons.append(_brl(AA, BL, CR, np.zeros((1, 1)), 1.0, eps, XI, decay))
+    if center:
+        cons += [t >= eps_floor, t <= 1.0]
+    obj = cp.Minimize(g) if gamma is None else (cp.Maximize(t) if center else cp.Minimize(0))
     return cp.Problem(obj, cons), V, g
 
 
@@ -145,10 +170,20 @@ def _controller(P: SS, V: dict, nw: int, nz: int) -> SS:
     return SS(Ak, Bk, Ck, Dk)
 
 
+def _coordinates(P: SS, Pfull: SS, n_joint: int, nw: int, how: str):
+    """``(T, T⁻¹)`` of the synthesis coordinates ``x = T x̄``."""
+    if how == "riccati":
+        T, Ti, _ = contragredient_coordinates(P, n_joint)
+        return T, Ti
+    d = ss_balance(Pfull)[1] if how == "tb01id" else np.ones(P.nx)
+    return np.diag(d), np.diag(1.0 / d)       # tb01id scales A by D⁻¹ A D
+
+
 def lmi_hinf_synthesis(gp: GeneralizedPlant004, *, robust: bool = True,
-                       formulation: str = "mixed", kappa: float | None = None,
+                       formulation: str = "single", kappa: float | None = None,
                        gamma: float | None = None, solver: str = "CLARABEL",
-                       eps: float = 1e-6, balance: bool = True) -> LmiResult:
+                       eps: float = 1e-6, coordinates: str = "riccati",
+                       recenter: float | None = 0.02, decay: float = 0.0) -> LmiResult:
     """Full-order output-feedback controller of problem (14) or (22), optionally with (14d).
 
     Parameters
@@ -157,14 +192,28 @@ def lmi_hinf_synthesis(gp: GeneralizedPlant004, *, robust: bool = True,
         The generalized plant with its uncertainty channel (:func:`.plant.generalized_plant`).
     robust : bool
         Add the robust-stability LMI (14d) (controller ``K``); ``False`` gives ``K̂``.
-    formulation : {'mixed', 'single'}
-        ``'mixed'``: problem (22); ``'single'``: problem (14c) on all of ``z``.
+    formulation : {'single', 'mixed'}
+        ``'single'``: problem (14c) on all of ``z`` (what the seed solves, Section 6);
+        ``'mixed'``: problem (22).
     kappa : float, optional
         Scaling of ``L`` in (14d), ``0 < κ ≤ 1`` (default the seed's 0.75).
     gamma : float, optional
         Fixed γ: a feasibility problem instead of minimising γ.
     solver : str
         A cvxpy SDP solver (``'CLARABEL'``, ``'SCS'``).
+    eps : float
+        Margin of the strict inequalities.
+    coordinates : {'riccati', 'tb01id', 'none'}
+        State coordinates of the LMIs (module doc).
+    recenter : float, optional
+        After minimising, solve again at the fixed level ``(1 + recenter) γ_min`` (or at the
+        given ``gamma``) for the point of largest margin, ``≼ −t I`` and
+        ``[[X, I], [I, Y]] ≽ t I`` with ``t`` maximised: the minimiser sits on the boundary
+        where ``I − X Y`` is nearly singular and the recovered controller is useless
+        (observed: closed loops unstable although the solver reports ``optimal``).
+        ``None``: no re-centring.
+    decay : float
+        Required decay rate ``α ≥ 0`` of the closed loop (see :func:`_brl`).
 
     Returns
     -------
@@ -174,7 +223,7 @@ def lmi_hinf_synthesis(gp: GeneralizedPlant004, *, robust: bool = True,
     Raises
     ------
     ValueError
-        Unknown formulation, κ outside ``(0, 1]``, γ not positive.
+        Unknown formulation or coordinates, κ outside ``(0, 1]``, γ not positive.
     LmiInfeasibleError
         Infeasible problem or solver failure.
     """
@@ -183,27 +232,36 @@ def lmi_hinf_synthesis(gp: GeneralizedPlant004, *, robust: bool = True,
     kappa = 0.75 if kappa is None else float(kappa)
     if not (0.0 < kappa <= 1.0):
         raise ValueError(f"need 0 < kappa <= 1, got {kappa}")
+    if coordinates not in COORDINATES:
+        raise ValueError(f"coordinates must be one of {COORDINATES}, got {coordinates!r}")
     if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
         raise ValueError(f"gamma must be positive, got {gamma}")
     t0 = time.perf_counter()
     P, channels, nw = _synthesis_data(gp, formulation)
     Pfull = SS(P.A, np.hstack([kappa * gp.L, P.B]), np.vstack([gp.R, P.C]),
                np.zeros((P.noutputs + 1, P.ninputs + 1)))
-    d = ss_balance(Pfull)[1] if balance else np.ones(P.nx)
-    T, Ti = np.diag(d), np.diag(1.0 / d)
-    # x = T x̄: Ā = T⁻¹ A T, B̄ = T⁻¹ B, C̄ = C T (tb01id scales A by D⁻¹ A D)
+    T, Ti = _coordinates(P, Pfull, gp.G.nx, nw, coordinates)
+    # x = T x̄: Ā = T⁻¹ A T, B̄ = T⁻¹ B, C̄ = C T
     Pb = SS(Ti @ P.A @ T, Ti @ P.B, P.C @ T, P.D)
     Lb, Rb = Ti @ (kappa * gp.L), gp.R @ T
-    prob, V, g = _problem(Pb, Lb, Rb, channels, nw, robust, gamma, eps)
+    prob, V, g = _problem(Pb, Lb, Rb, channels, nw, robust, gamma, eps, decay=decay)
     status = _solve(prob, solver)
     if status not in ("optimal", "optimal_inaccurate"):
         what = "(14)" if formulation == "single" else "(22)"
         raise LmiInfeasibleError(f"LMI problem {what}{' with (14d)' if robust else ''} "
                                  f"infeasible or failed ({solver}): {status}"
                                  + (f" at fixed gamma = {gamma}" if gamma is not None else ""))
+    g_min = float(g.value) if gamma is None else float(gamma)
+    gs = g_min
+    if recenter is not None:
+        level = g_min * (1.0 + recenter) if gamma is None else g_min
+        prob2, V2, _ = _problem(Pb, Lb, Rb, channels, nw, robust, level, eps, center=True,
+                                decay=decay)
+        st2 = _solve(prob2, solver)
+        if st2 in ("optimal", "optimal_inaccurate"):
+            V, gs, status = V2, level, f"{status}; centred: {st2}"
+    # the controller's states are not affected by the plant's coordinates
     Kb = _controller(Pb, V, nw, Pb.noutputs - 1)
-    # controller states x_K are unaffected by the plant's scaling (N = I in scaled coordinates)
-    gs = float(g.value) if gamma is None else float(gamma)
-    return LmiResult(K=Kb, gamma_solver=gs, status=status, solver=solver,
+    return LmiResult(K=Kb, gamma_solver=gs, gamma_min=g_min, status=status, solver=solver,
                      seconds=time.perf_counter() - t0, robust=robust,
                      formulation=formulation, kappa=kappa)

@@ -133,15 +133,22 @@ def balanced_realization(W: SS) -> SS:
     return SS(Ti @ W.A @ T, Ti @ W.B, W.C @ T, W.D)
 
 
-def performance_weight(balanced: bool = True) -> SS:
+def performance_weight(balanced: bool = True, slow_pole: float | None = None) -> SS:
     """``W_P(s)`` of eq. 23b, by default in a balanced realization.
+
+    ``slow_pole`` replaces the double pole at −0.001 (``None``: the seed's value); the LMI
+    designs use :data:`uarm_control.seed004.W_P_SLOW_POLE_LMI` (assumptions F9).
 
     The cascade of first-order sections has the double pole at −0.001 in a Jordan-like block
     with coupling ≈ 15 ≫ 0.001: so non-normal that no Lyapunov matrix of moderate condition
     exists and the SDP solver fails even on plain stabilisation; the balanced realization of
     the same transfer function makes (14)/(22) solvable (assumptions F6).
     """
-    secs = [_first_order(z, p) for z, p in zip(seed004.W_P_ZEROS, seed004.W_P_POLES)]
+    poles = seed004.W_P_POLES if slow_pole is None else \
+        (seed004.W_P_POLES[0],) + (float(slow_pole),) * (len(seed004.W_P_POLES) - 1)
+    if not all(math.isfinite(p) and p > 0 for p in poles):
+        raise ValueError(f"W_P poles must be positive (stable weight), got {poles}")
+    secs = [_first_order(z, p) for z, p in zip(seed004.W_P_ZEROS, poles)]
     W = secs[0]
     for s in secs[1:]:
         W = series(W, s)
@@ -159,9 +166,9 @@ class Weights:
     W_T: float = 10.0 ** (seed004.W_T_DB / 20.0)
 
     @classmethod
-    def seed(cls) -> "Weights":
-        """The seed's weights."""
-        return cls(performance_weight())
+    def seed(cls, slow_pole: float | None = None) -> "Weights":
+        """The seed's weights (``slow_pole``: see :func:`performance_weight`)."""
+        return cls(performance_weight(slow_pole=slow_pole))
 
 
 @dataclass(frozen=True)
