@@ -7,6 +7,8 @@ Examples
 ``design --json out/design.json --report docs/design.md --figures docs/figures``
     also the sensitivity studies, the PNG figures and the report (regenerates docs/design.md).
 ``python -m uarm_control.cli.design --json d.json --dt 0.002 --methods hinf mu``
+``design --seed 004 --json out/design004.json --figures docs/figures``
+    seed 004's LMI controllers K and K̂ (docs/seed004.md).
 """
 from __future__ import annotations
 
@@ -33,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="\n".join(__doc__.split("\n")[2:]))
     p.add_argument("--json", required=True, metavar="PATH", help="design file to write")
+    p.add_argument("--seed", choices=["000", "004"], default="000",
+                   help="which seed's design (default 000)")
     p.add_argument("--dt", type=float, default=1e-3, help="control period in s (default 1e-3)")
     p.add_argument("--phases", type=int, nargs="+", default=[1, 2], choices=[1, 2])
     p.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
@@ -68,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.dt <= 0:
         print("design: error: --dt must be positive", file=sys.stderr)
         return 2
+    if args.seed == "004":
+        return _seed004(args, log)
     opts = DesignOptions(dt=args.dt, kv_phase1=args.kv_phase1, eps=args.eps,
                          phase2_e2=args.phase2_e2, prewarp=args.prewarp,
                          hinf_margin=args.hinf_margin, mixed_margin=args.mixed_margin,
@@ -98,6 +104,27 @@ def main(argv: list[str] | None = None) -> int:
             log(f"wrote {args.report}")
     except (IllPosedPlantError, MixedSynthesisError, RiccatiError, SynthesisTimeout,
             WorkerError, DesignFileError, OSError) as exc:
+        print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _seed004(args, log) -> int:
+    """``design --seed 004``: K and K̂ of problem (14), the design file and the figures."""
+    from .. import seed004
+    from ..synthesis.seed004.analysis import design_seed004
+    from ..synthesis.seed004.design_file import seed004_design_to_dict, write_seed004_design
+    from ..synthesis.seed004.figures import make_seed004_figures
+    from ..synthesis.seed004.lmi import LmiInfeasibleError
+    try:
+        designs = design_seed004(seed004.W_P_SLOW_POLE_LMI, log=log)
+        data = seed004_design_to_dict(designs, args.dt, seed004.W_P_SLOW_POLE_LMI)
+        write_seed004_design(args.json, data)
+        log(f"wrote {args.json}")
+        if args.figures:
+            paths = make_seed004_figures(designs, args.figures)
+            log(f"wrote {len(paths)} figures to {args.figures}")
+    except (LmiInfeasibleError, OSError) as exc:
         print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
     return 0
