@@ -115,7 +115,8 @@ def test_bad_inputs_raise_clear_errors():
 @pytest.fixture(scope="module")
 def benign_designs():
     gp = _benign_plant()
-    return gp, {r: lmi_hinf_synthesis(gp, robust=r, formulation="single") for r in (True, False)}
+    return gp, {r: lmi_hinf_synthesis(gp, robust=r, formulation="single", coordinates="tb01id",
+                                      recenter=None) for r in (True, False)}
 
 
 def test_lmi_gamma_equals_recomputed_closed_loop_norm(benign_designs):

@@ -69,14 +69,14 @@ def _method_entry(d: Seed004Design, dt: float) -> dict:
             "controller": _ss(d.K),
             "sampled_controller": {**_ss(Kr), "order": Kr.nx,
                                    "gamma": hinf_norm(lft_lower(d.gp.P, Kr, 1, 1)),
-                                   "mu": _peaks(mu_curves(d.gp, Kr, w), w),
+                                   "ssv": _peaks(mu_curves(d.gp, Kr, w), w),
                                    "note": "K with the modes above pi/dt residualized"},
             "discrete_controller": {**_ss(Kd), "method": "tustin of sampled_controller"},
             "sampled_data_stable": {"k_low": sampled_data_stable(Kd, lo),
                                     "k_high": sampled_data_stable(Kd, hi)},
             "gamma": d.gamma, "hinf_norm": d.gamma, "h2_norm": d.h2_norm,
             "gamma_solver": d.lmi.gamma_solver, "gamma_min_solver": d.lmi.gamma_min,
-            "mu": d.peaks, "order": d.K.nx, "robust_lmi_14d": d.lmi.robust,
+            "ssv": d.peaks, "order": d.K.nx, "robust_lmi_14d": d.lmi.robust,
             "kappa": d.lmi.kappa, "solver": d.lmi.solver, "status": d.lmi.status,
             "seconds": d.lmi.seconds}
 

@@ -9,6 +9,7 @@ from matplotlib.figure import Figure
 from ... import seed004
 from ...contract import LMI_HINF, LMI_HINF_NOMINAL
 from ..discretize import c2d_zoh
+from .design_file import residualize_above_nyquist
 from .analysis import Seed004Design, default_omega, mu_curves, regulation_loop
 
 __all__ = ["make_seed004_figures"]
@@ -53,7 +54,7 @@ def _steps(designs) -> Figure:
     lo, hi = seed004.TABLE_1["k_low"], seed004.TABLE_1["k_high"]
     for m, d in designs.items():
         for k, name in ((hi, "k_high"), (lo, "k_low")):
-            loop = regulation_loop(d.K, k)
+            loop = regulation_loop(residualize_above_nyquist(d.K, 1e-3), k)
             if np.max(np.linalg.eigvals(loop.A).real) >= 0:
                 continue                                   # K̂ at k_low: unstable
             Ld = c2d_zoh(loop, h)                          # exact for a step input
@@ -62,7 +63,7 @@ def _steps(designs) -> Figure:
                 y[i] = (Ld.C @ x + Ld.D[:, 0])[0]
                 x = Ld.A @ x + Ld.B[:, 0]
             ax.plot(t, y, label=f"{_LABEL[m]}, {name}")
-    ax.set(xlabel="t (s)", ylabel="q_m (rad)", title="Step w → q_m (seed Fig. 5)")
+    ax.set(xlabel="t (s)", ylabel="q_m (rad)", title="Step w → q_m, order-6 K (seed Fig. 5)")
     ax.grid(True, alpha=0.3)
     ax.legend()
     return fig

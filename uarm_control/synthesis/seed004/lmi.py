@@ -46,7 +46,7 @@ __all__ = ["LmiResult", "LmiInfeasibleError", "lmi_hinf_synthesis", "FORMULATION
            "COORDINATES"]
 
 FORMULATIONS = ("mixed", "single")
-COORDINATES = ("riccati", "tb01id", "none")
+COORDINATES = ("riccati", "tb01id", "identity")
 
 
 class LmiInfeasibleError(RuntimeError):
@@ -203,7 +203,7 @@ def lmi_hinf_synthesis(gp: GeneralizedPlant004, *, robust: bool = True,
         A cvxpy SDP solver (``'CLARABEL'``, ``'SCS'``).
     eps : float
         Margin of the strict inequalities.
-    coordinates : {'riccati', 'tb01id', 'none'}
+    coordinates : {'riccati', 'tb01id', 'identity'}
         State coordinates of the LMIs (module doc).
     recenter : float, optional
         After minimising, solve again at the fixed level ``(1 + recenter) γ_min`` (or at the
