@@ -141,6 +141,6 @@ def split_names(text: str) -> list[str]:
     return [part.strip() for part in text.split(",") if part.strip()]
 
 # -- seed 004's synthesis methods (design --seed 004) ----------------------------------------------
-#: ``K`` of problem (22) with the robust-stability LMI (14d), and ``K̂`` without it.
+#: ``K`` of problem (14) with the robust-stability LMI (14d), and ``K̂`` without it.
 LMI_HINF, LMI_HINF_NOMINAL = "lmi_hinf", "lmi_hinf_nominal"
 SEED004_METHODS: tuple[str, ...] = (LMI_HINF, LMI_HINF_NOMINAL)
