@@ -10,7 +10,12 @@ from uarm_control import seed001
 from uarm_control.contract import Phase
 from uarm_control.experiment import ExperimentParameters, build_experiment, run_loop
 from uarm_control.laws.parameters import tracking_experiment_from
-from uarm_control.laws.tracking import QuinticMove, ReferenceModel, RoboticHinfLaw, TrackingExperiment
+from uarm_control.laws.tracking import (
+    QuinticMove,
+    ReferenceModel,
+    RoboticHinfLaw,
+    TrackingExperiment,
+)
 from uarm_control.models import build_model
 from uarm_control.synthesis.robotic_hinf import robotic_hinf_design
 

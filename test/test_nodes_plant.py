@@ -24,7 +24,7 @@ from uarm_control.contract import (
     brake_service,
     motor_service,
 )
-from uarm_control.nodes.common import RELIABLE_QOS, stamped_array, ns_from_stamp
+from uarm_control.nodes.common import RELIABLE_QOS, ns_from_stamp, stamped_array
 from uarm_control.nodes.plant import PlantNode
 from uarm_control.sim.config import RigConfig
 from uarm_control.sim.lockstep import StampGate

@@ -22,7 +22,7 @@ from uarm_control.contract import (
     motor_service,
 )
 from uarm_control.harness.processes import stop_process
-from uarm_control.nodes.common import RELIABLE_QOS, stamped_array, ns_from_stamp
+from uarm_control.nodes.common import RELIABLE_QOS, ns_from_stamp, stamped_array
 from uarm_control.sim.parameters import plant_parameter_specs
 
 ROOT = Path(__file__).resolve().parents[1]

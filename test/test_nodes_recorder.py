@@ -24,15 +24,15 @@ from test_nodes_plant_process import console_script, stop
 from test_recording import read_storage_file_plainly
 
 from uarm_control.contract import (
+    ARRAY_STAMP_PREFIX,
     CLOCK,
     COMMANDS,
     DISTURBANCE,
-    ARRAY_STAMP_PREFIX,
     JOINT_STATES,
     PHASE,
     REFERENCE,
 )
-from uarm_control.nodes.common import LATCHED_QOS, stamped_array, stamp_from_ns
+from uarm_control.nodes.common import LATCHED_QOS, stamp_from_ns, stamped_array
 from uarm_control.nodes.recorder import RecorderNode, drain
 from uarm_control.recording import STATE_KEY, WORK_DIR, RecordingError
 

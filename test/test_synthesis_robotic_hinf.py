@@ -8,8 +8,14 @@ import numpy as np
 import pytest
 
 from uarm_control import seed001
-from uarm_control.synthesis.robotic_hinf import (RoboticHinfError, design_file_content, load_design_case,
-                                                 robotic_hinf_design, seed001_designs, weights_from_Q)
+from uarm_control.synthesis.robotic_hinf import (
+    RoboticHinfError,
+    design_file_content,
+    load_design_case,
+    robotic_hinf_design,
+    seed001_designs,
+    weights_from_Q,
+)
 
 
 @pytest.mark.parametrize("case, gamma, r", seed001.CASES)

@@ -9,6 +9,8 @@ Examples
 ``python -m uarm_control.cli.design --json d.json --dt 0.002 --methods hinf mu``
 ``design --seed 001 --json out/design_001.json``
     seed 001's four Chen–Lee–Feng cases and Johansson's reference (γ, R, Q, R1, T0, K, residual).
+``design --seed 004 --json out/design004.json --figures docs/figures``
+    seed 004's LMI controllers K and K̂ (docs/seed004.md).
 """
 from __future__ import annotations
 
@@ -18,8 +20,9 @@ import shlex
 import sys
 import time
 
+from .. import seed004
 from ..atomic import atomic_path
-from ..contract import SEED000, SEED001
+from ..contract import SEED000, SEED001, SEED004
 from ..synthesis.bounded import SynthesisTimeout, WorkerError
 from ..synthesis.design_file import DesignFileError, design_to_dict, write_design_file
 from ..synthesis.hinf import IllPosedPlantError
@@ -33,6 +36,10 @@ from ..synthesis.robotic_hinf import (
     design_file_content,
     seed001_designs,
 )
+from ..synthesis.seed004.analysis import design_seed004
+from ..synthesis.seed004.design_file import seed004_design_to_dict, write_seed004_design
+from ..synthesis.seed004.figures import make_seed004_figures
+from ..synthesis.seed004.lmi import LmiInfeasibleError
 
 __all__ = ["main", "build_parser"]
 
@@ -43,8 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="\n".join(__doc__.split("\n")[2:]))
     p.add_argument("--json", required=True, metavar="PATH", help="design file to write")
-    p.add_argument("--seed", default=SEED000, choices=(SEED000, SEED001),
-                   help="000: the robust controllers of seed 000 (default); 001: the Chen-Lee-Feng cases")
+    p.add_argument("--seed", default=SEED000, choices=(SEED000, SEED001, SEED004),
+                   help="000: the robust controllers of seed 000 (default); 001: the Chen-Lee-Feng cases; "
+                        "004: the LMI controllers of the flexible joint")
     p.add_argument("--dt", type=float, default=1e-3, help="control period in s (default 1e-3)")
     p.add_argument("--phases", type=int, nargs="+", default=[1, 2], choices=[1, 2])
     p.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
@@ -79,6 +87,8 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.seed == SEED001:
         return _seed001(args.json, log)
+    if args.seed == SEED004:
+        return _seed004(args, log)
     try:
         opts = DesignOptions(dt=args.dt, kv_phase1=args.kv_phase1, eps=args.eps,
                              phase2_e2=args.phase2_e2, prewarp=args.prewarp,
@@ -132,6 +142,22 @@ def _seed001(path: str, log) -> int:
         log(f"{case:<10s} gamma {design.gamma:g}, R {design.R[0, 0]:g} I: T11 = T12 = {design.T0[0, 0]:.6f} I, "
             f"residual of eq. 43 {design.residual:.1e}")
     log(f"wrote {path} ({len(designs)} cases in {time.perf_counter() - t0:.3f} s)")
+    return 0
+
+
+def _seed004(args, log) -> int:
+    """``design --seed 004``: K and K̂ of problem (14), the design file and the figures."""
+    try:
+        designs = design_seed004(seed004.W_P_SLOW_POLE_LMI, log=log)
+        data = seed004_design_to_dict(designs, args.dt, seed004.W_P_SLOW_POLE_LMI)
+        write_seed004_design(args.json, data)
+        log(f"wrote {args.json}")
+        if args.figures:
+            paths = make_seed004_figures(designs, args.figures)
+            log(f"wrote {len(paths)} figures to {args.figures}")
+    except (LmiInfeasibleError, OSError) as exc:
+        print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -7,9 +7,9 @@ import numpy as np
 from rclpy.context import Context
 from std_srvs.srv import SetBool
 
-from ..network import localhost_only
 from .. import seed000
 from ..contract import UARM_JOINTS, brake_service
+from ..network import localhost_only
 from ..nodes.common import make_executor
 from ..nodes.pd_client import PdClient
 from ..nodes.plant import PlantNode

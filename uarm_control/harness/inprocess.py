@@ -20,7 +20,6 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..network import localhost_only
 from ..contract import (
     CONTROLLER_NODE,
     DISTURBANCE_NODE,
@@ -31,6 +30,7 @@ from ..contract import (
     Phase,
 )
 from ..experiment import ExperimentParameters
+from ..network import localhost_only
 from ..nodes.common import make_executor
 from ..nodes.controller import ControllerNode
 from ..nodes.disturbance import DisturbanceNode

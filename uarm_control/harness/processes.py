@@ -23,7 +23,6 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8
 
-from ..network import localhost_only
 from ..contract import (
     COMPUTED_TORQUE,
     CONTROLLER_NODE,
@@ -36,6 +35,7 @@ from ..contract import (
     RECORDER_NODE,
     Phase,
 )
+from ..network import localhost_only
 from ..nodes.common import LATCHED_QOS, LATEST_QOS, ns_from_stamp
 from .config import NODE_FILES, config_dir
 

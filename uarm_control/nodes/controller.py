@@ -40,16 +40,20 @@ from ..contract import (
     JOINT_STATES,
     PHASE,
     REFERENCE,
-    START_SERVICE,
     RESET_SERVICE,
+    START_SERVICE,
     Phase,
     brake_service,
 )
 from ..laws.apa import ControlOutput
 from ..laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
-from ..sim.lockstep import ActuatorStatus, StampGate, actuator_fault, requests_registered
+from ..sim.lockstep import (
+    ActuatorStatus,
+    StampGate,
+    actuator_fault,
+    requests_registered,
+)
 from .common import (
-    stamped_array,
     LATCHED_QOS,
     LATEST_QOS,
     RELIABLE_QOS,
@@ -57,6 +61,7 @@ from .common import (
     declare_parameters,
     ns_from_stamp,
     run_node,
+    stamped_array,
 )
 
 NODE_NAME = CONTROLLER_NODE

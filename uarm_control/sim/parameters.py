@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-from ..contract import LOCKSTEP, MODELS, PLANT_MODES, UARM2, ParameterSpec, split_names
+from ..contract import LOCKSTEP, MODELS, PLANT_MODES, RESET_SERVICE, UARM2, ParameterSpec, split_names
 from ..models import build_model, default_payload
 from .config import DEFAULT_ENCODER_RESOLUTION, RigConfig
 from .rig import RigSimulator
@@ -56,7 +56,7 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
         ParameterSpec("brake_engage_delay", RigConfig.brake_engage_delay, "brake engagement delay (s)"),
         ParameterSpec("brake_release_delay", RigConfig.brake_release_delay, "brake release delay (s)"),
         ParameterSpec("max_velocity", RigConfig.max_velocity,
-                      "emergency stop when a joint is faster than this (rad/s); cleared by /uarm/reset"),
+                      f"emergency stop when a joint is faster than this (rad/s); cleared by {RESET_SERVICE}"),
         ParameterSpec("max_disturbance", 100.0, "a disturbance entry beyond this (N m) is rejected as malformed"),
         ParameterSpec("max_command_ratio", 10.0,
                       "a command entry beyond this times the joint's torque limit is rejected as malformed "
