@@ -34,13 +34,9 @@ OWNERS = {PACKAGE / "contract.py", PACKAGE / "seed000.py"}
 
 
 def _docstring_nodes(tree: ast.AST) -> set[int]:
-    ids = set()
-    for node in ast.walk(tree):
-        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
-            first = node.body[0]
-            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
-                ids.add(id(first.value))
-    return ids
+    """Strings that stand alone as statements: module, class, function and attribute docstrings."""
+    return {id(node.value) for node in ast.walk(tree)
+            if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant) and isinstance(node.value.value, str)}
 
 
 def literal_spellings(path: Path) -> list[tuple[int, str]]:

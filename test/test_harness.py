@@ -94,15 +94,18 @@ def test_a_node_that_dies_is_named(tmp_path, domain_id):
     assert "mode must be one of" in (tmp_path / "plant_sim.log").read_text()
 
 
-def test_a_study_replaces_only_a_previous_studys_output(tmp_path):
+def test_a_study_replaces_only_its_own_output(tmp_path):
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     (foreign / "keep.txt").write_text("mine")
     with pytest.raises(FileExistsError, match="not a previous study"):
         prepare_output(foreign, overwrite=False)
     previous = tmp_path / "previous"
-    (previous / "bags").mkdir(parents=True)
+    (previous / "bags" / "h2_none").mkdir(parents=True)
     (previous / MARKER).write_text("{}")
-    (previous / "old.txt").write_text("old")
+    (previous / "report.md").write_text("old")
+    (previous / "notes.txt").write_text("mine")
     prepare_output(previous, overwrite=False)
-    assert sorted(p.name for p in previous.iterdir()) == ["bags"]
+    assert sorted(p.name for p in previous.iterdir()) == ["bags", "notes.txt"] and not any((previous / "bags").iterdir())
+    prepare_output(foreign, overwrite=True)  # --overwrite: the study's files go, the user's stay
+    assert sorted(p.name for p in foreign.iterdir()) == ["bags", "keep.txt"]

@@ -217,3 +217,26 @@ def test_cli_writes_table_json_csv_and_figures(synthetic_bags, tmp_path, capsys)
 def test_tables_without_paper_values_have_no_paper_columns(synthetic_bags):
     text = format_tables(score_bags([synthetic_bags["mcap"]]))
     assert "paper" not in text and "| μ-synthesis |" in text
+
+
+def test_score_crops_a_realtime_recording_to_its_experiment(tmp_path, capsys):
+    """No /clock (a realtime plant): idle samples before the first reference and after phase 3
+    are not scored, as the study scores such runs; E_τ counts the experiment's periods only."""
+    entries = [("/uarm/controller/phase", 0, phase(0))]
+    for k in range(31):
+        stamp = k * H_NS
+        entries.append(("/joint_states", stamp, joint_state(stamp, NAMES, [0.0, 0.1, 0.0], None, [1.0, 0, 0])))
+        if 10 <= k <= 20:
+            entries.append(("/uarm/controller/reference", stamp, joint_state(stamp, ["joint2"], [0.2])))
+    entries += [("/uarm/controller/phase", 10 * H_NS, phase(1)), ("/uarm/controller/phase", 20 * H_NS, phase(3))]
+    bag = write_bag(tmp_path / "realtime", entries, custom_data={"controller": "h2", "disturbance": "none"})
+    out = tmp_path / "scores.json"
+    assert score_main([str(bag), "--json", str(out)]) == 0
+    record = json.loads(out.read_text())[0]
+    assert record["T_f"] == pytest.approx(10 * H_NS * 1e-9)
+    assert record["E_tau"] == pytest.approx(10 * H_NS * 1e-9 * 1.0)
+    assert record["L2_deg"] == pytest.approx(math.degrees(0.1))
+    lockstep = write_bag(tmp_path / "lockstep", entries + [("/clock", 0, clock(0))],
+                         custom_data={"controller": "h2", "disturbance": "none"})
+    assert score_main([str(lockstep), "--json", str(out)]) == 0  # a lockstep bag is scored whole
+    assert json.loads(out.read_text())[0]["T_f"] == pytest.approx(30 * H_NS * 1e-9)

@@ -21,6 +21,7 @@ from ..scoring import (
     write_csv,
     write_json,
 )
+from ..scoring.bagdata import experiment_window
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,7 +41,9 @@ def main(argv: list[str] | None = None) -> int:
     """Console script ``score``."""
     args = build_parser().parse_args(argv)
     try:
-        runs = [load_run(bag, need_phase=bool(args.plot)) for bag in args.bags]
+        # a bag with the controller's phase messages is scored over the experiment (first
+        # reference .. phase 3), as the study does: a realtime recording also holds idle time
+        runs = [_experiment(load_run(bag, need_phase=bool(args.plot))) for bag in args.bags]
     except BagError as error:
         print(f"score: {error}", file=sys.stderr)
         return 2
@@ -65,6 +68,12 @@ def main(argv: list[str] | None = None) -> int:
             plot_run(run, directory / name, score)
         plot_comparison(scores, directory / "comparison.png", paper=args.paper)
     return 0
+
+
+def _experiment(run: RunData) -> RunData:
+    """A realtime recording (no ``/clock``) cropped to its experiment window (first reference ..
+    phase 3), as the study scores it; a lockstep one spans exactly its run and is scored whole."""
+    return run if run.lockstep or not run.phases else experiment_window(run)
 
 
 def run_warnings(run: RunData, score: RunScore) -> list[str]:

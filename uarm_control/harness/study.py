@@ -92,14 +92,24 @@ class StudyResult:
     figures: list[Path] = field(default_factory=list)
 
 
+#: What a study writes into its output folder (and so what replacing one deletes).
+STUDY_OUTPUTS = (MARKER, "report.md", "design.json", "bags", "figures")
+
+
 def prepare_output(path: Path, overwrite: bool) -> Path:
-    """Create the output folder; a previous study's output is replaced, anything else refused
-    (``FileExistsError``)."""
+    """Create the output folder. A previous study's output (it holds :data:`MARKER`) is replaced;
+    with ``overwrite`` the study's own files and folders (:data:`STUDY_OUTPUTS`) in any folder are
+    replaced and everything else in it is kept; anything else is refused (``FileExistsError``)."""
     if path.exists() and any(path.iterdir()):
         if not (overwrite or (path / MARKER).exists()):
             raise FileExistsError(f"{path} exists and is not a previous study's output "
                                   f"(no {MARKER}); choose another --output or pass --overwrite")
-        shutil.rmtree(path)
+        for name in STUDY_OUTPUTS:
+            target = path / name
+            if target.is_dir() and not target.is_symlink():
+                shutil.rmtree(target)
+            elif target.exists() or target.is_symlink():
+                target.unlink()
     (path / "bags").mkdir(parents=True, exist_ok=True)
     return path
 

@@ -16,11 +16,19 @@ from .planar_chain import LinkParameters, PlanarChain, with_tip_payload
 __all__ = [
     "FloatArray", "RobotModel", "PlanarChain", "LinkParameters", "with_tip_payload",
     "PartitionedDynamics", "partition_terms", "partitioned_dynamics",
-    "MODEL_NAMES", "build_model", "default_payload",
+    "MODEL_NAMES", "build_model", "default_payload", "known_joint_names",
 ]
 
 _PAYLOAD_DEFAULTS = {UARM2: uarm2.DEFAULT_PAYLOAD, CHEN2LINK: chen2link.DEFAULT_PAYLOAD, FLEXIBLE_JOINT: 0.0}
 MODEL_NAMES = tuple(_PAYLOAD_DEFAULTS)
+
+
+def known_joint_names() -> tuple[str, ...]:
+    """Every joint name of every model, in model order (for checking a parameter before the plant is seen)."""
+    names: list[str] = []
+    for model in (uarm2.JOINT_NAMES, chen2link.JOINT_NAMES, flexible_joint.JOINT_NAMES):
+        names += [n for n in model if n not in names]
+    return tuple(names)
 
 
 def default_payload(name: str) -> float:

@@ -38,10 +38,10 @@ RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
-#: Reliable, depth 10: the plant's inputs. Every message is taken in order, so a malformed or an
-#: extra message (another publisher, a stale answer) cannot displace the valid answer in the queue.
-INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                       reliability=ReliabilityPolicy.RELIABLE,
+#: Reliable, keep-all: the plant's inputs. Every message is taken in order, so a malformed or an
+#: extra message (another publisher, a stale answer, a flood) never displaces the valid answer in
+#: the queue; a flooding publisher is slowed down by flow control instead.
+INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 #: Transient local (latched): late joiners get the last value (controller phase).
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -166,6 +166,21 @@ def stamp_from_ns(ns: int) -> Time:
 def ns_from_stamp(stamp: Time) -> int:
     """Integer nanoseconds of a ``builtin_interfaces/Time``."""
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def state_problem(msg: Any, joints: Sequence[str]) -> str | None:
+    """Why a ``JointState`` is not a usable plant state for ``joints`` (``None`` if it is): names
+    missing, field lengths different from the names', non-finite position or velocity."""
+    names = list(msg.name)
+    missing = [j for j in joints if j not in names]
+    if missing:
+        return f"names {names} lack {missing}"
+    n = len(names)
+    if len(msg.position) != n or len(msg.velocity) != n:
+        return f"{n} names but {len(msg.position)} positions and {len(msg.velocity)} velocities"
+    if not all(math.isfinite(x) for x in msg.position) or not all(math.isfinite(x) for x in msg.velocity):
+        return "non-finite position or velocity"
+    return None
 
 
 def checked_vector(data: Sequence[float], n: int, what: str) -> list[float]:

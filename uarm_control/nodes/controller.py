@@ -62,6 +62,7 @@ from .common import (
     ns_from_stamp,
     run_node,
     stamped_array,
+    state_problem,
 )
 
 NODE_NAME = CONTROLLER_NODE
@@ -84,6 +85,7 @@ class ControllerNode(ContractNode):
         self._start_requested = self.autostart
         self.gate = StampGate()
         self.answered = 0
+        self.rejected_states = 0
         self.state_timeout = float(p["state_timeout"])
         self.brake_answer_timeout = float(p["brake_answer_timeout"])
         self._last_state_wall = time.monotonic()
@@ -136,6 +138,11 @@ class ControllerNode(ContractNode):
         self._publish_phase(Phase.IDLE)
 
     def _on_state(self, msg: JointState) -> None:
+        problem = state_problem(msg, self.experiment.joints)  # before the gate: junk never moves it
+        if problem is not None:
+            self.rejected_states += 1
+            self.get_logger().error(f"{JOINT_STATES} message ignored: {problem}", throttle_duration_sec=1.0)
+            return
         stamp = ns_from_stamp(msg.header.stamp)
         if not self.gate.first_time(stamp):
             return
@@ -162,9 +169,11 @@ class ControllerNode(ContractNode):
 
     def _on_actuators(self, msg: JointState) -> None:
         try:
+            resets = ActuatorStatus.resets_from(msg.header.frame_id)
+            if resets is None:
+                raise ValueError(f"frame_id {msg.header.frame_id!r} carries no reset count")
             status = ActuatorStatus(ns_from_stamp(msg.header.stamp), tuple(msg.name), tuple(msg.position),
-                                    tuple(msg.velocity), tuple(msg.effort),
-                                    ActuatorStatus.resets_from(msg.header.frame_id) or 0)
+                                    tuple(msg.velocity), tuple(msg.effort), resets)
             if not len(status.names) == len(status.brake_engaged) == len(status.brake_pending) == len(status.motor_enabled):
                 raise ValueError(f"{len(status.names)} names but fields of other lengths")
         except (ValueError, TypeError) as error:

@@ -20,6 +20,7 @@ from ..laws.parameters import (
     TIME_ORIGINS,
     gated_disturbance_from,
 )
+from ..models import known_joint_names
 from ..sim.lockstep import StampGate
 from .common import (
     LATEST_QOS,
@@ -29,6 +30,7 @@ from .common import (
     ns_from_stamp,
     run_node,
     stamped_array,
+    state_problem,
 )
 
 NODE_NAME = DISTURBANCE_NODE
@@ -42,8 +44,14 @@ class DisturbanceNode(ContractNode):
         super().__init__(NODE_NAME, **node_options)
         self.parameters = declare_parameters(self, DISTURBANCE_PARAMETERS)
         p = self.parameters
-        # checked now (profile, time_origin, active_until); the joint once the plant's names are known
-        self.disturbance: GatedDisturbance = gated_disturbance_from(p, [j.strip() for j in p["joint"].split(",")])
+        # checked now (profile, time_origin, active_until, a joint of some model); against the plant's
+        # own joints once its first state names them
+        joints = [j.strip() for j in p["joint"].split(",")]
+        known = known_joint_names()
+        unknown = [j for j in joints if j not in known]
+        if unknown:
+            raise ValueError(f"joint {', '.join(unknown)} is not a joint of any model ({', '.join(known)})")
+        self.disturbance: GatedDisturbance = gated_disturbance_from(p, joints)
         self.profile_name: str = p["profile"]
         self.joint: str = p["joint"]
         self.experiment_time = p["time_origin"] == TIME_ORIGINS[1]
@@ -75,6 +83,10 @@ class DisturbanceNode(ContractNode):
         return values
 
     def _on_state(self, msg: JointState) -> None:
+        problem = state_problem(msg, self.disturbance.joints)  # before the gate: junk never moves it
+        if problem is not None:
+            self.get_logger().error(f"{JOINT_STATES} message ignored: {problem}", throttle_duration_sec=1.0)
+            return
         stamp_ns = ns_from_stamp(msg.header.stamp)
         if not self.gate.first_time(stamp_ns):
             return

@@ -17,7 +17,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from ..contract import RESET_SERVICE
 from ..recording.metadata import read_custom_data
-from ..recording.topics import JOINT_STATES, PHASE, REFERENCE
+from ..recording.topics import CLOCK, JOINT_STATES, PHASE, REFERENCE
 from ..recording.writer import STATE_KEY
 
 
@@ -62,6 +62,13 @@ class RunData:
     custom_data: dict[str, str] = field(default_factory=dict)
     unmatched_references: int = 0
     velocity: np.ndarray | None = None
+    clock_messages: int = 0
+    """``/clock`` messages in the bag: a lockstep plant publishes them, a realtime one does not."""
+
+    @property
+    def lockstep(self) -> bool:
+        """Recorded from a lockstep plant (it has ``/clock``)."""
+        return self.clock_messages > 0
 
     @property
     def controller(self) -> str | None:
@@ -144,12 +151,14 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:
         raise BagError(f"{name}: not a readable rosbag2 bag: {error}") from None
     try:
         counts = {topic: sum(c.msgcount for c in reader.connections if c.topic == topic) for topic in needed}
+        clock_messages = sum(c.msgcount for c in reader.connections if c.topic == CLOCK.name)
         missing = [topic for topic, count in counts.items() if count == 0]
         if missing:
             raise BagError(f"{name}: no messages on {', '.join(missing)} (needed to score"
                            f"{' and plot' if need_phase else ''}); recorded topics: "
                            f"{sorted({c.topic for c in reader.connections if c.msgcount})}")
-        wanted = [c for c in reader.connections if c.topic in needed]
+        # the phase messages are read whenever the bag has them (they mark the experiment window)
+        wanted = [c for c in reader.connections if c.topic in needed or c.topic == PHASE.name]
         states: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         references: dict[int, tuple[list[str], np.ndarray]] = {}
         phases: list[tuple[int, int]] = []
@@ -191,7 +200,7 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:
     assert joint_names is not None
     if custom.get("time_base") == "receive":
         phases = receive_to_plant_time(phases, arrivals)
-    return _on_grid(name, joint_names, states, references, phases, custom)
+    return replace(_on_grid(name, joint_names, states, references, phases, custom), clock_messages=clock_messages)
 
 
 def receive_to_plant_time(events: list[tuple[int, int]],

@@ -8,7 +8,15 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-from ..contract import LOCKSTEP, MODELS, PLANT_MODES, RESET_SERVICE, UARM2, ParameterSpec, split_names
+from ..contract import (
+    LOCKSTEP,
+    MODELS,
+    PLANT_MODES,
+    RESET_SERVICE,
+    UARM2,
+    ParameterSpec,
+    split_names,
+)
 from ..models import build_model, default_payload
 from .config import DEFAULT_ENCODER_RESOLUTION, RigConfig
 from .rig import RigSimulator

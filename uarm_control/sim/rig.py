@@ -324,12 +324,12 @@ class RigSimulator:
         if self.estop_cause is not None:
             self._idle_period()
             return
-        saved = (self._q, self._qd, self._tick, list(self._pending), self.held.copy())
+        saved = (self._q, self._qd, self._tick, self.step_index, list(self._pending), self.held.copy())
         try:
             self._integrate(command, tau_d)
             self._check_state()
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
-            self._q, self._qd, self._tick, self._pending, held = saved
+            self._q, self._qd, self._tick, self.step_index, self._pending, held = saved
             self.held[:] = held
             self._update_free_set()
             self.emergency_stop(f"{type(error).__name__}: {error}")
