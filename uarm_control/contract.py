@@ -100,8 +100,9 @@ SEEDS: tuple[str, ...] = (SEED000, SEED001, SEED004)
 #: The ``profile`` values of the disturbance node: seed 000's eqs. 26–27, seed 001's square waves.
 NO_DISTURBANCE = "none"
 SQUARE = "square"
+STEPS_CHIRPS = "steps_chirps"
 SEED000_DISTURBANCE_PROFILES: tuple[str, ...] = (NO_DISTURBANCE, "td1", "td2")
-DISTURBANCE_PROFILES: tuple[str, ...] = (*SEED000_DISTURBANCE_PROFILES, SQUARE)
+DISTURBANCE_PROFILES: tuple[str, ...] = (*SEED000_DISTURBANCE_PROFILES, SQUARE, STEPS_CHIRPS)
 
 #: Label prefix of a stamped ``Float64MultiArray`` (a disturbance, or a command of our controller):
 #: ``layout.dim[0].label = "stamp_ns=<stamp in ns of the plant state it answers>"``.
@@ -160,3 +161,5 @@ def split_names(text: str) -> list[str]:
 #: ``K`` of problem (14) with the robust-stability LMI (14d), and ``K̂`` without it.
 LMI_HINF, LMI_HINF_NOMINAL = "lmi_hinf", "lmi_hinf_nominal"
 SEED004_METHODS: tuple[str, ...] = (LMI_HINF, LMI_HINF_NOMINAL)
+#: Every ``law`` of the controller: seed 000's, seed 001's, seed 004's (its two LMI controllers).
+ALL_LAWS: tuple[str, ...] = (*LAWS, *SEED004_METHODS)

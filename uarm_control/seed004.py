@@ -56,3 +56,15 @@ PRINTED_CONTROLLER_ORDER: int = 6
 PRINTED_RS_PEAK_KHAT_DB: float = 15.0
 #: Fig. 6: RS and NP satisfied (< 1) for K, RP not (> 1).
 PRINTED_K_RS_OK, PRINTED_K_NP_OK, PRINTED_K_RP_OK = True, True, False
+
+# -- Section 6: the non-linear simulation (Fig. 7) -----------------------------------------------------------------
+#: Fig. 7(a)'s disturbance is a plot "composed by steps and chirp signals"; its numbers are not
+#: printed. Our reading (assumptions F10), on the arm (w_a), for 50 s: steps of ±0.5 N·m and a
+#: 0.1–2 Hz chirp of 0.5 N·m until 25 s (the spring mostly in its low-stiffness region |Δq| < Ψ,
+#: "except for short periods when the step disturbances occur"), then a constant 4 N·m that holds
+#: the spring in its high-stiffness region, with a chirp and a step on top.
+FIG7_DURATION: float = 50.0
+FIG7_STEPS: tuple[tuple[float, float, float], ...] = (  # (start s, end s, N·m)
+    (2.0, 6.0, 0.5), (20.0, 23.0, -0.5), (25.0, 50.0, 4.0), (40.0, 44.0, 1.0))
+FIG7_CHIRPS: tuple[tuple[float, float, float, float, float], ...] = (  # (start, end, amplitude, f0, f1)
+    (8.0, 18.0, 0.5, 0.1, 2.0), (30.0, 38.0, 0.5, 0.1, 2.0))

@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from .. import seed000, seed001
+from .. import seed000, seed001, seed004
 from ..contract import DISTURBANCE_PROFILES, SQUARE
 
 T_D1 = seed000.T_D1
@@ -47,13 +47,27 @@ def square_wave(t: float, amplitude: float = seed001.SQUARE_WAVE_AMPLITUDE, peri
     return amplitude if (t % period) < 0.5 * period else -amplitude
 
 
+def steps_and_chirps(t: float) -> float:
+    """Seed 004's Fig. 7(a) as read (:data:`uarm_control.seed004.FIG7_STEPS`, ``FIG7_CHIRPS``): a sum
+    of steps and linear chirps ``a sin(2π (f0 τ + (f1 − f0) τ² / (2T)))``, ``τ = t − start``."""
+    value = 0.0
+    for start, end, level in seed004.FIG7_STEPS:
+        if start <= t < end:
+            value += level
+    for start, end, amplitude, f0, f1 in seed004.FIG7_CHIRPS:
+        if start <= t < end:
+            tau, span = t - start, end - start
+            value += amplitude * math.sin(2.0 * math.pi * (f0 * tau + (f1 - f0) * tau * tau / (2.0 * span)))
+    return value
+
+
 def no_disturbance(t: float) -> float:
     """The ``none`` profile: zero torque."""
     return 0.0
 
 
 PROFILES: dict[str, Callable[[float], float]] = dict(zip(DISTURBANCE_PROFILES, (no_disturbance, tau_d1, tau_d2,
-                                                                              square_wave)))
+                                                                              square_wave, steps_and_chirps)))
 
 
 def disturbance_profile(name: str) -> Callable[[float], float]:

@@ -14,12 +14,15 @@ import numpy as np
 
 from .. import seed000, seed001
 from ..contract import (
+    ALL_LAWS,
     CHEN_HINF,
     COMPUTED_TORQUE,
-    LAWS,
+    FLEXIBLE_JOINT,
+    FLEXIBLE_JOINT_JOINTS,
     MODELS,
     NO_DISTURBANCE,
     REFERENCE,
+    SEED004_METHODS,
     START_SERVICE,
     UARM2,
     UARM_JOINTS,
@@ -27,8 +30,10 @@ from ..contract import (
 )
 from ..models import build_model
 from ..synthesis.robotic_hinf import load_design_case, robotic_hinf_design
+from ..synthesis.seed004.design_file import load_seed004_controller
 from .apa import ApaExperiment, ApaSchedule
 from .disturbances import GatedDisturbance
+from .output_feedback import OutputFeedbackExperiment
 from .robust import load_law
 from .tracking import QuinticMove, ReferenceModel, RoboticHinfLaw, TrackingExperiment
 
@@ -41,7 +46,7 @@ QUINTIC, REFERENCE_MODEL = "quintic", "reference_model"
 REFERENCES = (QUINTIC, REFERENCE_MODEL)
 
 CONTROLLER_PARAMETERS: tuple[ParameterSpec, ...] = (
-    ParameterSpec("law", COMPUTED_TORQUE, f"{', '.join(LAWS)} ({COMPUTED_TORQUE}: computed torque + PD)"),
+    ParameterSpec("law", COMPUTED_TORQUE, f"{', '.join(ALL_LAWS)} ({COMPUTED_TORQUE}: computed torque + PD)"),
     ParameterSpec("design_file", "", "design file (design --json); required for the robust laws"),
     ParameterSpec("targets_deg", list(seed000.TARGETS_DEG), "final joint positions (deg)"),
     ParameterSpec("autostart", True, f"start at the first plant state (else on {START_SERVICE})"),
@@ -117,7 +122,23 @@ def controller_experiment_from(values: Mapping[str, Any]) -> ApaExperiment | Tra
             raise ValueError(f"{name} must be a positive number, got {value!r}")
     if values["law"] == CHEN_HINF:
         return tracking_experiment_from(values)
+    if values["law"] in SEED004_METHODS:
+        return output_feedback_experiment_from(values)
     return apa_experiment_from(values)
+
+
+def output_feedback_experiment_from(values: Mapping[str, Any]) -> OutputFeedbackExperiment:
+    """``law:=lmi_hinf`` / ``lmi_hinf_nominal`` (seed 004): the discrete controller of that method
+    from a seed-004 ``design_file`` on the flexible joint, ``u`` (motor torque) ``= K (−q_m)``."""
+    if values["model"] != FLEXIBLE_JOINT:
+        raise ValueError(f"law {values['law']} is for model {FLEXIBLE_JOINT}, got model {values['model']!r}")
+    if not values["design_file"]:
+        raise ValueError(f"law {values['law']} needs design_file (design --seed 004 --json PATH)")
+    _, period = control_period(values)
+    controller = load_seed004_controller(values["design_file"], values["law"], dt=period)
+    model = build_model(FLEXIBLE_JOINT)
+    motor = FLEXIBLE_JOINT_JOINTS[1]
+    return OutputFeedbackExperiment(model, controller, motor, motor, float(values["final_time"]))
 
 
 def _diagonal(values: Sequence[float], n: int, name: str) -> list[float]:

@@ -1,0 +1,88 @@
+"""A linear output-feedback law on one joint (seed 004: ``u = K y``, ``y = w − q_m``).
+
+The flexible joint of seed 004 is controlled from the motor position only: the discrete
+controller ``x[k+1] = A x[k] + B y[k]``, ``u[k] = C x[k] + D y[k]`` (positive feedback, the
+convention of its design file) takes ``y = w − q_m`` (``w`` the set-point, 0 for regulation) and
+its output is the motor torque. :class:`OutputFeedbackExperiment` is what the controller node runs
+for ``law:=lmi_hinf`` / ``lmi_hinf_nominal``: it starts at the first state, reports phase 1 while
+running and phase 3 from ``final_time`` on (still controlling).
+"""
+from __future__ import annotations
+
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from ..contract import Phase
+from ..models import RobotModel
+from .apa import ControlOutput
+from .tracking import TrackingSchedule
+
+__all__ = ["LinearController", "OutputFeedbackExperiment"]
+
+_EPS = 1e-9
+
+
+class LinearController(Protocol):
+    """A discrete single-input single-output controller (e.g. ``Seed004Controller``)."""
+
+    def initial_state(self) -> np.ndarray: ...
+
+    def step(self, x: np.ndarray, y: Sequence[float]) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+class OutputFeedbackExperiment:
+    """``u = K(w − q_measured)`` applied to ``actuated``, one :meth:`step` per plant state."""
+
+    brake_joints: tuple[str, ...] = ()
+
+    def __init__(self, model: RobotModel, controller: LinearController, measured: str, actuated: str,
+                 final_time: float, setpoint: float = 0.0) -> None:
+        self.joints = tuple(model.joint_names)
+        for joint in (measured, actuated):
+            if joint not in self.joints:
+                raise ValueError(f"{joint!r} is not a joint of the model {list(self.joints)}")
+        self.controller = controller
+        self.measured, self.actuated = self.joints.index(measured), self.joints.index(actuated)
+        self.schedule = TrackingSchedule(float(final_time))
+        self.setpoint = float(setpoint)
+        self.reset()
+
+    def reset(self) -> None:
+        self.t0: float | None = None
+        self.x = self.controller.initial_state()
+        self.done = False
+        self.fault_reason = ""
+
+    @property
+    def phase(self) -> Phase:
+        if self.fault_reason:
+            return Phase.FAULT
+        if self.t0 is None:
+            return Phase.IDLE
+        return Phase.DONE if self.done else Phase.PHASE1
+
+    def confirm(self, joint: str, success: bool, message: str) -> None:
+        """No brake requests are made."""
+
+    def fault(self, reason: str) -> None:
+        if not self.fault_reason:
+            self.fault_reason = reason
+
+    def expected_actuators(self, t: float) -> tuple[dict[str, bool], tuple[str, ...]]:
+        """The actuated joint's motor must stay on."""
+        if self.phase not in (Phase.PHASE1, Phase.DONE):
+            return {}, ()
+        return {}, (self.joints[self.actuated],)
+
+    def step(self, t: float, q: Sequence[float], qd: Sequence[float]) -> ControlOutput:
+        torque = [0.0] * len(self.joints)
+        if self.fault_reason:
+            return ControlOutput(torque, Phase.FAULT, (), [], [])
+        if self.t0 is None:
+            self.t0 = t
+        if t - self.t0 + _EPS >= self.schedule.final_time:
+            self.done = True
+        u, self.x = self.controller.step(self.x, [self.setpoint - float(q[self.measured])])
+        torque[self.actuated] = float(u[0])
+        return ControlOutput(torque, self.phase, (self.joints[self.measured],), [self.setpoint], [0.0])
