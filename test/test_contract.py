@@ -84,7 +84,8 @@ def test_every_name_is_documented(document):
         assert document == INTERFACES, f"{document} is missing"
         pytest.fail(f"{document} (the external contract) must sit beside the project, as in CI")
     text = document.read_text()
-    ours = {contract.ACTUATORS, contract.START_SERVICE, contract.PLANT_SERVICES_NODE, contract.SQUARE}
+    ours = {contract.ACTUATORS, contract.START_SERVICE, contract.PLANT_SERVICES_NODE, contract.SQUARE,
+            contract.STEPS_CHIRPS}
     for name in TOPICS + NODES + [contract.RESET_SERVICE, contract.START_SERVICE, *contract.LAWS,
                                   *contract.DISTURBANCE_PROFILES, *contract.PLANT_MODES, *contract.MODELS,
                                   *contract.EXECUTABLES.values()]:

@@ -27,7 +27,11 @@ re-published every ``republish_period`` seconds of wall time with the same stamp
 never advances without a command.
 
 ``realtime``: a dedicated thread steps the plant on the wall clock at ``rate_hz``, holding
-the last command; a command older than ``watchdog_timeout`` is replaced by zero torque.
+the last command; after ``watchdog_timeout`` without a command, zero torque and every brake engaged.
+
+(Size: about 440 lines — one node whose inputs, snapshots, health, realtime loop and services are
+tied to one lock; the services node and the period statistics are in :mod:`.plant_services`, the
+rules in :mod:`uarm_control.sim.lockstep`.)
 """
 from __future__ import annotations
 
@@ -35,20 +39,13 @@ import math
 import sys
 import threading
 import time
-from functools import partial
 from typing import Any
 
-import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import SetBool, Trigger
 
 from ..contract import (
     ACTUATORS,
@@ -59,11 +56,8 @@ from ..contract import (
     JOINT_STATES,
     LOCKSTEP,
     PLANT_NODE,
-    PLANT_SERVICES_NODE,
     REALTIME,
     RESET_SERVICE,
-    brake_service,
-    motor_service,
 )
 from ..sim.lockstep import (
     AnswerVerdict,
@@ -83,9 +77,9 @@ from .common import (
     run_node,
     stamp_from_ns,
 )
+from .plant_services import PlantServices, RealtimeStats
 
 NODE_NAME = PLANT_NODE
-SERVICES_NODE_NAME = PLANT_SERVICES_NODE
 #: How often the plant publishes its health on /diagnostics (wall s).
 DIAGNOSTICS_PERIOD = 1.0
 
@@ -439,72 +433,6 @@ class PlantNode(ContractNode):
             self._realtime_thread.join(timeout=2.0)
         self.service_node.close()
         super().destroy_node()
-
-
-class RealtimeStats:
-    """Period statistics of the realtime loop (wall clock)."""
-
-    def __init__(self) -> None:
-        self.intervals: list[float] = []
-        self.missed_periods = 0
-        self.ticks = 0
-
-    def record(self, now: float, last: float | None, period: float, missed: int) -> None:
-        self.ticks += 1
-        self.missed_periods += missed
-        if last is not None and len(self.intervals) < 10_000_000:
-            self.intervals.append(now - last)
-
-    def summary(self, period: float) -> dict[str, float]:
-        """p50 / p99 / max of |interval - period| (s) and the share of missed periods."""
-        if not self.intervals:
-            return {"ticks": self.ticks, "missed_share": 0.0}
-        error = np.abs(np.asarray(self.intervals) - period)
-        return {"ticks": self.ticks, "p50": float(np.percentile(error, 50)),
-                "p99": float(np.percentile(error, 99)), "max": float(error.max()),
-                "missed_share": self.missed_periods / max(1, self.ticks + self.missed_periods)}
-
-
-class PlantServices(Node):
-    """Companion node ``uarm_plant_services``: brake, motor and reset services of ``uarm_plant``."""
-
-    def __init__(self, plant: PlantNode) -> None:
-        super().__init__(SERVICES_NODE_NAME, context=plant.context)
-        self.plant = plant
-        group = ReentrantCallbackGroup()
-        for index, joint in enumerate(plant.joint_names):
-            self.create_service(SetBool, brake_service(joint), partial(self._on_brake, index),
-                                callback_group=group)
-            self.create_service(SetBool, motor_service(joint), partial(self._on_motor, index),
-                                callback_group=group)
-        self.create_service(Trigger, RESET_SERVICE, self._on_reset, callback_group=group)
-        self._executor = MultiThreadedExecutor(num_threads=max(4, plant.n + 1), context=plant.context)
-        self._executor.add_node(self)
-        self._thread = threading.Thread(target=self._spin, name=SERVICES_NODE_NAME, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        try:
-            self._executor.spin()
-        except (ExternalShutdownException, rclpy.executors.ShutdownException):
-            pass
-
-    def _on_brake(self, joint: int, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        response.success, response.message = self.plant.set_brake(joint, bool(request.data))
-        return response
-
-    def _on_motor(self, joint: int, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        response.success, response.message = self.plant.set_motor(joint, bool(request.data))
-        return response
-
-    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        response.success, response.message = self.plant.reset()
-        return response
-
-    def close(self) -> None:
-        self._executor.shutdown(timeout_sec=1.0)
-        self._thread.join(timeout=2.0)
-        self.destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:

@@ -120,7 +120,7 @@ def _deserialize(reader: AnyReader, data: bytes, msgtype: str, bag: str, topic: 
         raise BagError(f"{bag}: malformed {msgtype} on {topic} at bag time {timestamp} ns: {error}") from None
 
 
-def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:
+def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:  # ~80 lines: one pass over the bag, every check beside its field
     """Read the run recorded in ``bag`` (a rosbag2 directory, sqlite3 or mcap).
 
     Parameters

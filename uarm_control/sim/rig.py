@@ -17,8 +17,8 @@ impulse acts along the held joint only, so the generalized momenta of the free j
 Brake engagement and release take effect after a configurable delay, at the first integrator
 substep boundary at or after the request time plus the delay.
 
-(Size: about 430 lines, one class whose hot path — advance, substeps, RK4, sensing — is kept in one
-place; its settings and input checks are in :mod:`.config`.)
+(Size: about 480 lines, one class whose hot path — advance, substeps, RK4, sensing, the emergency
+stop — is kept in one place; its settings and input checks are in :mod:`.config`.)
 """
 from __future__ import annotations
 

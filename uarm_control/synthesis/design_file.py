@@ -28,8 +28,9 @@ The controller loads its controllers with :func:`load_discrete_controller`, whic
 and returns a :class:`DiscreteController` of plain numpy matrices; the law runs it with
 :class:`uarm_control.laws.robust.DiscreteControllerRunner`.
 """
-# Size (~420 lines, over the ~400 guideline): the design file's format is kept in one module as the
-# architecture asks — writer, reader, validator and the typed loader of the controllers it holds.
+# Size (~450 lines, over the ~400 guideline): the design file's format is kept in one module as the
+# architecture asks — writer, reader, validator, the typed loader of the controllers it holds and
+# the check that each stabilizes its stored plant.
 from __future__ import annotations
 
 import json

@@ -179,6 +179,7 @@ def _coordinates(P: SS, Pfull: SS, n_joint: int, nw: int, how: str):
     return np.diag(d), np.diag(1.0 / d)       # tb01id scales A by D⁻¹ A D
 
 
+# lmi_hinf_synthesis is ~85 lines: the LMIs of problem (14) written out in the order of the paper
 def lmi_hinf_synthesis(gp: GeneralizedPlant004, *, robust: bool = True,
                        formulation: str = "single", kappa: float | None = None,
                        gamma: float | None = None, solver: str = "CLARABEL",

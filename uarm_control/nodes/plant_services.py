@@ -1,0 +1,89 @@
+"""The plant's companion node ``uarm_plant_services`` (brake, motor and reset services on their own
+executor thread) and the realtime loop's period statistics."""
+from __future__ import annotations
+
+import threading
+from functools import partial
+from typing import TYPE_CHECKING
+
+import numpy as np
+import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from std_srvs.srv import SetBool, Trigger
+
+from ..contract import PLANT_SERVICES_NODE, RESET_SERVICE, brake_service, motor_service
+
+if TYPE_CHECKING:  # the plant node imports this module
+    from .plant import PlantNode
+
+SERVICES_NODE_NAME = PLANT_SERVICES_NODE
+
+
+class RealtimeStats:
+    """Period statistics of the realtime loop (wall clock)."""
+
+    def __init__(self) -> None:
+        self.intervals: list[float] = []
+        self.missed_periods = 0
+        self.ticks = 0
+
+    def record(self, now: float, last: float | None, period: float, missed: int) -> None:
+        self.ticks += 1
+        self.missed_periods += missed
+        if last is not None and len(self.intervals) < 10_000_000:
+            self.intervals.append(now - last)
+
+    def summary(self, period: float) -> dict[str, float]:
+        """p50 / p99 / max of |interval - period| (s) and the share of missed periods."""
+        if not self.intervals:
+            return {"ticks": self.ticks, "missed_share": 0.0}
+        error = np.abs(np.asarray(self.intervals) - period)
+        return {"ticks": self.ticks, "p50": float(np.percentile(error, 50)),
+                "p99": float(np.percentile(error, 99)), "max": float(error.max()),
+                "missed_share": self.missed_periods / max(1, self.ticks + self.missed_periods)}
+
+
+class PlantServices(Node):
+    """Companion node ``uarm_plant_services``: brake, motor and reset services of ``uarm_plant``."""
+
+    def __init__(self, plant: "PlantNode") -> None:
+        super().__init__(SERVICES_NODE_NAME, context=plant.context)
+        self.plant = plant
+        group = ReentrantCallbackGroup()
+        for index, joint in enumerate(plant.joint_names):
+            self.create_service(SetBool, brake_service(joint), partial(self._on_brake, index),
+                                callback_group=group)
+            self.create_service(SetBool, motor_service(joint), partial(self._on_motor, index),
+                                callback_group=group)
+        self.create_service(Trigger, RESET_SERVICE, self._on_reset, callback_group=group)
+        self._executor = MultiThreadedExecutor(num_threads=max(4, plant.n + 1), context=plant.context)
+        self._executor.add_node(self)
+        self._thread = threading.Thread(target=self._spin, name=SERVICES_NODE_NAME, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self._executor.spin()
+        except (ExternalShutdownException, rclpy.executors.ShutdownException):
+            pass
+
+    def _on_brake(self, joint: int, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        response.success, response.message = self.plant.set_brake(joint, bool(request.data))
+        return response
+
+    def _on_motor(self, joint: int, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        response.success, response.message = self.plant.set_motor(joint, bool(request.data))
+        return response
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = self.plant.reset()
+        return response
+
+    def close(self) -> None:
+        self._executor.shutdown(timeout_sec=1.0)
+        self._thread.join(timeout=2.0)
+        self.destroy_node()
+
+
