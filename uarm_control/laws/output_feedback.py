@@ -16,6 +16,7 @@ import numpy as np
 from ..contract import Phase
 from ..models import RobotModel
 from .apa import ControlOutput
+from .run_state import RunState
 from .tracking import TrackingSchedule
 
 __all__ = ["LinearController", "OutputFeedbackExperiment"]
@@ -31,10 +32,8 @@ class LinearController(Protocol):
     def step(self, x: np.ndarray, y: Sequence[float]) -> tuple[np.ndarray, np.ndarray]: ...
 
 
-class OutputFeedbackExperiment:
+class OutputFeedbackExperiment(RunState):
     """``u = K(w − q_measured)`` applied to ``actuated``, one :meth:`step` per plant state."""
-
-    brake_joints: tuple[str, ...] = ()
 
     def __init__(self, model: RobotModel, controller: LinearController, measured: str, actuated: str,
                  final_time: float, setpoint: float = 0.0) -> None:
@@ -49,25 +48,8 @@ class OutputFeedbackExperiment:
         self.reset()
 
     def reset(self) -> None:
-        self.t0: float | None = None
+        self._clear_run_state()
         self.x = self.controller.initial_state()
-        self.done = False
-        self.fault_reason = ""
-
-    @property
-    def phase(self) -> Phase:
-        if self.fault_reason:
-            return Phase.FAULT
-        if self.t0 is None:
-            return Phase.IDLE
-        return Phase.DONE if self.done else Phase.PHASE1
-
-    def confirm(self, joint: str, success: bool, message: str) -> None:
-        """No brake requests are made."""
-
-    def fault(self, reason: str) -> None:
-        if not self.fault_reason:
-            self.fault_reason = reason
 
     def expected_actuators(self, t: float) -> tuple[dict[str, bool], tuple[str, ...]]:
         """The actuated joint's motor must stay on."""

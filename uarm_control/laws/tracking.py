@@ -32,6 +32,7 @@ from ..contract import Phase
 from ..models import RobotModel
 from ..synthesis.robotic_hinf import RoboticHinfDesign
 from .apa import ControlOutput
+from .run_state import RunState
 from .trajectory import QuinticSegment
 
 __all__ = ["Reference", "ReferenceModel", "QuinticMove", "RoboticHinfLaw", "TrackingExperiment"]
@@ -168,15 +169,12 @@ class TrackingSchedule:
             raise ValueError(f"final_time must be a positive number, got {self.final_time}")
 
 
-class TrackingExperiment:
+class TrackingExperiment(RunState):
     """Controller logic of a tracking run on a fully actuated arm, one :meth:`step` per plant state.
 
     Starts at the first state (its time is ``t = 0`` of the reference), reports phase 1 while
     tracking and phase 3 (done) from ``final_time`` on, tracking on. No brakes are used.
     """
-
-    #: No brake requests: every joint is active.
-    brake_joints: tuple[str, ...] = ()
 
     def __init__(self, model: RobotModel, law: RoboticHinfLaw, reference_factory, final_time: float,
                  period: float = 1e-3) -> None:
@@ -193,30 +191,8 @@ class TrackingExperiment:
 
     def reset(self) -> None:
         """Back to idle."""
-        self.t0: float | None = None
+        self._clear_run_state()
         self.reference: Reference | None = None
-        self.done = False
-        self.fault_reason = ""
-
-    @property
-    def started(self) -> bool:
-        return self.t0 is not None
-
-    @property
-    def phase(self) -> Phase:
-        if self.fault_reason:
-            return Phase.FAULT
-        if self.t0 is None:
-            return Phase.IDLE
-        return Phase.DONE if self.done else Phase.PHASE1
-
-    def confirm(self, joint: str, success: bool, message: str) -> None:
-        """No brake requests are ever made; present for the controller node's interface."""
-
-    def fault(self, reason: str) -> None:
-        """Stop from outside (a supervision rule of the node): zero torque, phase 255."""
-        if not self.fault_reason:
-            self.fault_reason = reason
 
     def expected_actuators(self, t: float) -> tuple[dict[str, bool], tuple[str, ...]]:
         """While tracking every brake must be released and every motor on."""

@@ -3,13 +3,13 @@ Bernstein--Haddad design and the direct discrete-time mixed synthesis (delta-ope
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
 
 from ..lti import SS, ss_balance
+from ..sdp import solve_sdp
 from .problem import MixedProblem, MixedSynthesisError, mixed_plant_h2
 
 __all__ = ["LmiMixedResult", "lmi_mixed_h2hinf"]
@@ -75,24 +75,15 @@ def _lmi_constraints(p: MixedProblem, Ci, Di, V: dict, gamma: float, eps: float,
     return cons
 
 
+#: Bounded ladder of solver settings: the 10-decade spread of time constants makes the default
+#: interior-point run fail near gamma_opt; a little static regularisation helps.
+MIXED_LADDER = ({}, {"static_regularization_constant": 1e-7, "max_iter": 400},
+                {"static_regularization_constant": 1e-6, "max_iter": 400})
+
+
 def _solve(prob: "cp.Problem", solver: str) -> str:
-    """Solve ``prob`` with a bounded ladder of solver settings; the final status."""
-    status = "not solved"
-    # bounded ladder of solver settings (the 10-decade spread of time constants makes the
-    # default interior-point run fail near gamma_opt; a little static regularisation helps)
-    for settings in ({}, {"static_regularization_constant": 1e-7, "max_iter": 400},
-                     {"static_regularization_constant": 1e-6, "max_iter": 400}):
-        try:
-            with warnings.catch_warnings():   # the status is checked and reported instead
-                warnings.simplefilter("ignore", UserWarning)
-                prob.solve(solver=solver, **settings)
-            status = prob.status
-        except cp.error.SolverError as exc:
-            status = f"solver error: {exc}"
-            continue
-        if status in ("optimal", "optimal_inaccurate"):
-            break
-    return status
+    """Solve ``prob`` with :data:`MIXED_LADDER`; the final status."""
+    return solve_sdp(prob, solver, MIXED_LADDER)
 
 
 def _controller(p: MixedProblem, V: dict, d: np.ndarray) -> tuple[np.ndarray, ...]:

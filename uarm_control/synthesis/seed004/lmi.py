@@ -32,13 +32,13 @@ reported as the design's γ: :mod:`.analysis` recomputes every norm from the con
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
 
 from ..lti import SS, ss_balance
+from ..sdp import solve_sdp
 from .conditioning import contragredient_coordinates
 from .plant import GeneralizedPlant004, input_weighted_plant
 
@@ -139,22 +139,9 @@ def _problem(P: SS, L: np.ndarray, R: np.ndarray, channels: list, nw: int, robus
 
 
 def _solve(prob: "cp.Problem", solver: str) -> str:
-    """Solve with a short ladder of settings; the final status."""
-    status = "not solved"
-    ladder = ({}, {"static_regularization_constant": 1e-7, "max_iter": 400}) \
-        if solver == "CLARABEL" else ({},)
-    for settings in ladder:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)
-                prob.solve(solver=solver, **settings)
-            status = prob.status
-        except cp.error.SolverError as exc:
-            status = f"solver error: {exc}"
-            continue
-        if status in ("optimal", "optimal_inaccurate"):
-            break
-    return status
+    """Solve with a short ladder of settings (CLARABEL: one regularised retry); the final status."""
+    ladder = ({}, {"static_regularization_constant": 1e-7, "max_iter": 400}) if solver == "CLARABEL" else ({},)
+    return solve_sdp(prob, solver, ladder)
 
 
 def _controller(P: SS, V: dict, nw: int, nz: int) -> SS:
