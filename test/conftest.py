@@ -36,3 +36,13 @@ def ros_context(domain_id):
         yield context
     finally:
         context.try_shutdown()
+
+
+@pytest.fixture
+def harness(ros_context):
+    """Nodes on one executor of the test's own context (``ros_helpers.Harness``), closed afterwards."""
+    from ros_helpers import Harness
+
+    h = Harness(ros_context)
+    yield h
+    h.close()

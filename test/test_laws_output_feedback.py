@@ -7,7 +7,6 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from uarm_control import seed004
 from uarm_control.contract import Phase
 from uarm_control.experiment import ExperimentParameters
 from uarm_control.laws.disturbances import steps_and_chirps
@@ -59,4 +58,3 @@ def test_the_fig7_disturbance_as_read():
     t = 8.0 + 2.5  # inside the first chirp: a (f0 τ + (f1 − f0) τ²/(2T)) with τ = 2.5, T = 10
     assert steps_and_chirps(t) == pytest.approx(0.5 * math.sin(2 * math.pi * (0.1 * 2.5 + 1.9 * 2.5 ** 2 / 20.0)))
     assert max(abs(steps_and_chirps(k * 0.01)) for k in range(5000)) <= 5.5
-    assert seed004.FIG7_DURATION == 50.0

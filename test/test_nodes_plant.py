@@ -9,7 +9,7 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from reference_dynamics import uarm2_reference
-from ros_helpers import Harness, LockstepProbe, RosoutWatcher, stamp_seconds
+from ros_helpers import LockstepProbe, RosoutWatcher, stamp_seconds
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -31,13 +31,6 @@ from uarm_control.sim.lockstep import StampGate
 from uarm_control.sim.rig import RigSimulator
 
 RNG = np.random.default_rng(3)
-
-
-@pytest.fixture
-def harness(ros_context):
-    h = Harness(ros_context)
-    yield h
-    h.close()
 
 
 def make_plant(harness, **parameters) -> PlantNode:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from ros_helpers import Harness, LockstepProbe
+from ros_helpers import LockstepProbe
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
@@ -34,13 +34,6 @@ def console_script(name: str) -> Path:
     path = Path(sys.executable).parent / name
     assert path.exists(), f"{name} is not installed next to {sys.executable}; run 'python3 run.py test'"
     return path
-
-
-@pytest.fixture
-def harness(ros_context):
-    h = Harness(ros_context)
-    yield h
-    h.close()
 
 
 def start_plant(domain_id: int, *ros_args: str) -> subprocess.Popen:

@@ -48,13 +48,6 @@ EXPERIMENT_PLANT = {"brakes_engaged": "joint3"}
 RNG = np.random.default_rng(2026)
 
 
-@pytest.fixture
-def harness(ros_context):
-    h = Harness(ros_context)
-    yield h
-    h.close()
-
-
 # -- the rig core ------------------------------------------------------------------------------------
 @pytest.mark.parametrize("disturbance", [1e20, 1e308])
 def test_a_runaway_stops_the_rig_instead_of_killing_it(disturbance):

@@ -114,14 +114,19 @@ def array_stamp_label(stamp_ns: int) -> str:
     return f"{ARRAY_STAMP_PREFIX}{int(stamp_ns)}"
 
 
-def parse_array_stamp_label(label: str) -> int | None:
-    """The plant stamp (ns) in an array's label, ``None`` if the label carries none."""
-    if not label.startswith(ARRAY_STAMP_PREFIX):
+def parse_prefixed_int(label: str, prefix: str) -> int | None:
+    """The integer in ``"<prefix><n>"``, ``None`` if ``label`` is not of that form."""
+    if not label.startswith(prefix):
         return None
     try:
-        return int(label[len(ARRAY_STAMP_PREFIX):])
+        return int(label[len(prefix):])
     except ValueError:
         return None
+
+
+def parse_array_stamp_label(label: str) -> int | None:
+    """The plant stamp (ns) in an array's label, ``None`` if the label carries none."""
+    return parse_prefixed_int(label, ARRAY_STAMP_PREFIX)
 
 
 class Phase(IntEnum):

@@ -21,7 +21,7 @@ import sys
 import time
 
 from .. import seed004
-from ..atomic import atomic_path
+from ..atomic import atomic_write_text
 from ..contract import SEED000, SEED001, SEED004
 from ..synthesis.bounded import SynthesisTimeout, WorkerError
 from ..synthesis.design_file import DesignFileError, design_to_dict, write_design_file
@@ -133,8 +133,7 @@ def _seed001(path: str, log) -> int:
     try:
         designs = seed001_designs()
         content = design_file_content(designs)
-        with atomic_path(path) as tmp:
-            tmp.write_text(json.dumps(content, indent=2) + "\n")
+        atomic_write_text(path, json.dumps(content, indent=2) + "\n")
     except (RoboticHinfError, OSError) as exc:
         print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2

@@ -18,13 +18,22 @@ LOCK_DIR = Path(tempfile.gettempdir()) / "uarm_control_ros_domains"
 DOMAINS = range(1, 200)
 
 
+def _make_private(fd: int) -> None:
+    """Mode 0600 on a lock file this user owns (one made before this rule may be 0666)."""
+    if os.fstat(fd).st_uid == os.getuid():
+        os.fchmod(fd, 0o600)
+
+
 def claim_domain() -> tuple[int, int]:
     """Claim a free domain id; returns ``(domain_id, lock_fd)`` — pass the fd to :func:`release_domain`."""
     LOCK_DIR.mkdir(mode=0o700, exist_ok=True)
+    if LOCK_DIR.stat().st_uid == os.getuid():
+        LOCK_DIR.chmod(0o700)
     start = os.getpid() % len(DOMAINS)
     for offset in range(len(DOMAINS)):
         domain = DOMAINS[(start + offset) % len(DOMAINS)]
         fd = os.open(LOCK_DIR / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o600)
+        _make_private(fd)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

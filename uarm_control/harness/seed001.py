@@ -26,7 +26,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import seed000, seed001
-from ..atomic import atomic_path
+from ..atomic import atomic_write_text
 from ..contract import (
     CHEN2LINK,
     CHEN_HINF,
@@ -138,18 +138,13 @@ def run_case(run: Seed001Run, domain: int | None = None) -> dict[str, Any]:
             "steps": outcome.steps, "wall_time_s": round(time.perf_counter() - t0, 3)}
 
 
-def _write(path: Path, text: str) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(text)
-
-
 def run_seed001(out: Path, *, jobs: int = 1, config: Path | None = None, figures: bool = True,
                 log: Callable[[str], None] = print) -> dict[str, Any]:
     """The whole study into ``out`` (prepared: ``out/bags`` exists); returns ``results.json``'s content."""
     wall0 = time.perf_counter()
     designs = seed001_designs()
     design_file = out / "design.json"
-    _write(design_file, json.dumps(design_file_content(designs), indent=2) + "\n")
+    atomic_write_text(design_file, json.dumps(design_file_content(designs), indent=2) + "\n")
     runs = seed001_runs(out, design_file, config)
     if jobs <= 1:
         with private_domain() as domain:
@@ -175,5 +170,5 @@ def run_seed001(out: Path, *, jobs: int = 1, config: Path | None = None, figures
                           "T0": {case: d.T0.tolist() for case, d in designs.items()},
                           "printed_T0_diagonal": seed001.PRINTED_T0_DIAGONAL},
                "runs": records, "figures": [str(p) for p in written]}
-    _write(out / "results.json", json.dumps(results, indent=2) + "\n")
+    atomic_write_text(out / "results.json", json.dumps(results, indent=2) + "\n")
     return results

@@ -19,7 +19,7 @@ from itertools import product
 from pathlib import Path
 from typing import Any, Callable
 
-from ..atomic import atomic_path
+from ..atomic import atomic_write_text
 from ..contract import (
     APA_LAWS,
     COMPUTED_TORQUE,
@@ -129,11 +129,6 @@ def run_design(out: Path, design_file: str | None, log: Callable[[str], None]) -
     elapsed = time.perf_counter() - t0
     log(f"design: all phases and methods in {elapsed:.1f} s -> {path}")
     return path, elapsed
-
-
-def _write_text(path: Path, text: str) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(text)
 
 
 def _run_lockstep(run: StudyRun, bag: Path, domain: int, progress: Callable[[float], None] | None) -> dict:
@@ -265,9 +260,9 @@ def run_study(options: StudyOptions, log: Callable[[str], None],
         "runs": runs,
         "scores": [s.record() for s in scores],
     }
-    _write_text(out / MARKER, json.dumps(results, indent=2) + "\n")
+    atomic_write_text(out / MARKER, json.dumps(results, indent=2) + "\n")
     report = ["# Comparative study (seed 000)", "", summary, "", t5_text, "", tables]
     if figures:
         report += ["", "## Figures", ""] + [f"![{f.stem}](figures/{f.name})" for f in figures]
-    _write_text(out / "report.md", "\n".join(report) + "\n")
+    atomic_write_text(out / "report.md", "\n".join(report) + "\n")
     return StudyResult(runs, scores, t5_text, tables, summary, figures)

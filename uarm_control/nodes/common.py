@@ -183,17 +183,6 @@ def state_problem(msg: Any, joints: Sequence[str]) -> str | None:
     return None
 
 
-def checked_vector(data: Sequence[float], n: int, what: str) -> list[float]:
-    """``data`` as a list of ``n`` finite floats, or ``ValueError`` saying what is wrong."""
-    values = list(data)
-    if len(values) != n:
-        raise ValueError(f"{what} has {len(values)} entries, expected {n} (one per joint in model order)")
-    bad = [i for i, v in enumerate(values) if not math.isfinite(v)]
-    if bad:
-        raise ValueError(f"{what} has non-finite entries at indices {bad}: {values}")
-    return [float(v) for v in values]
-
-
 def stamped_array(values: Sequence[float], stamp_ns: int | None = None,
                   reuse: Float64MultiArray | None = None) -> Float64MultiArray:
     """A ``/uarm/disturbance`` or ``/effort_controller/commands`` message; with ``stamp_ns`` it says

@@ -286,12 +286,8 @@ class ControllerNode(ContractNode):
                 self._waiting = None
                 return
         position, velocity = msg.position, msg.velocity
-        q = [position[i] for i in self._index]
+        q = [position[i] for i in self._index]  # finite: state_problem checked it on arrival
         qd = [velocity[i] for i in self._index]
-        if not all(math.isfinite(x) for x in q + qd):
-            self.get_logger().error("non-finite joint state ignored", throttle_duration_sec=1.0)
-            self._waiting = None
-            return
         self._collect_brake_answers()
         stamp = msg.header.stamp
         output = self.experiment.step(ns_from_stamp(stamp) * 1e-9, q, qd)

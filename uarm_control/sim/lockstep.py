@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Mapping, Sequence
 
-from ..contract import ACTUATORS_RESETS_PREFIX
+from ..contract import ACTUATORS_RESETS_PREFIX, parse_prefixed_int
 from .config import checked_vector
 from .rig import RigSimulator
 
@@ -163,12 +163,7 @@ class ActuatorStatus:
     @staticmethod
     def resets_from(frame_id: str) -> int | None:
         """The reset count in a ``frame_id``, ``None`` if it carries none."""
-        if not frame_id.startswith(ACTUATORS_RESETS_PREFIX):
-            return None
-        try:
-            return int(frame_id[len(ACTUATORS_RESETS_PREFIX):])
-        except ValueError:
-            return None
+        return parse_prefixed_int(frame_id, ACTUATORS_RESETS_PREFIX)
 
 
 def actuator_status(sim: RigSimulator, stamp_ns: int, resets: int = 0) -> ActuatorStatus:

@@ -15,6 +15,7 @@ from ..contract import (
     RESET_SERVICE,
     UARM2,
     ParameterSpec,
+    parameter_defaults,
     split_names,
 )
 from ..models import build_model, default_payload
@@ -83,8 +84,7 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
 
 def plant_parameter_defaults(model_name: str = UARM2) -> dict[str, Any]:
     """``{name: default}`` of every plant parameter for ``model_name`` (``model`` included)."""
-    return {MODEL_PARAMETER.name: model_name,
-            **{spec.name: spec.default for spec in plant_parameter_specs(model_name)}}
+    return {MODEL_PARAMETER.name: model_name, **parameter_defaults(plant_parameter_specs(model_name))}
 
 
 def rig_from(values: Mapping[str, Any]) -> RigSimulator:

@@ -324,14 +324,18 @@ class RigSimulator:
         if self.estop_cause is not None:
             self._idle_period()
             return
-        saved = (self._q, self._qd, self._tick, self.step_index, list(self._pending), self.held.copy())
+        # the integrator replaces these lists rather than mutating them, and the brakes change
+        # only through pending events: their state is copied only when there are some
+        saved = (self._q, self._qd, self._tick, self.step_index, self._pending,
+                 self.held.copy() if self._pending else None)
         try:
             self._integrate(command, tau_d)
             self._check_state()
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
             self._q, self._qd, self._tick, self.step_index, self._pending, held = saved
-            self.held[:] = held
-            self._update_free_set()
+            if held is not None:
+                self.held[:] = held
+                self._update_free_set()
             self.emergency_stop(f"{type(error).__name__}: {error}")
             self._idle_period()
 
