@@ -8,12 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from ros_helpers import Harness
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt8
 
-from uarm_control.contract import APA_LAWS, DISTURBANCE, JOINT_STATES, PHASE, REFERENCE
+from uarm_control.contract import APA_LAWS, COMMANDS, DIAGNOSTICS, DISTURBANCE, JOINT_STATES, PHASE, PLANT_NODE, REFERENCE
 from uarm_control.experiment import ExperimentParameters, run_loop
 from uarm_control.harness.inprocess import RunSpec, run_experiment
 from uarm_control.harness.processes import stop_process
@@ -49,6 +50,13 @@ class Collector(Node):
             ns_from_stamp(m.header.stamp), m), RELIABLE_QOS)
         self.create_subscription(UInt8, PHASE, lambda m: self.phases.append(m.data), LATCHED_QOS)
         self.create_subscription(Float64MultiArray, DISTURBANCE, self.disturbances.append, RELIABLE_QOS)
+        self.plant_health: dict[str, str] = {}
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS, self._diagnostics, RELIABLE_QOS)
+
+    def _diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == PLANT_NODE:
+                self.plant_health = {value.key: value.value for value in status.values}
 
     def series(self):
         stamps = sorted(self.states)
@@ -153,9 +161,17 @@ def test_realtime_run_with_separate_processes_completes(domain_id, ros_context, 
         assert harness.spin_until(lambda: 3 in collector.phases, 60), f"no phase 3: {collector.phases}"
         assert 1 in collector.phases and 2 in collector.phases and 255 not in collector.phases
         stamps, q = collector.series()
-        # realtime is not reproducible (wall-clock timing); the run must still end near the targets
+        # Realtime is not reproducible: on this 2-core machine the plant misses 4-9 % of its 1 kHz
+        # periods (measured 377-645 per run; it then steps on with the held command), and the passive
+        # joint, braked when phase 1 ends, was 0.03-0.55 deg off here and 2.7 deg once on CI. Accuracy
+        # is checked in lockstep (bit for bit against the ROS-free loop); here the pipeline must run
+        # through and end near the targets (an uncontrolled joint 2 ends >= 20 deg off).
         final_error = np.degrees(TARGETS - q[-1])
-        assert np.abs(final_error).max() < 2.0, final_error
+        health = collector.plant_health
+        print(f"realtime final error {final_error} deg; plant health {health}")
+        assert np.abs(final_error).max() < 5.0, (final_error, health)
+        assert health["watchdog trips"] == "0" and health["stale answers ignored"] == "0", health
+        assert all(health[f"rejected {topic}"] == "0" for topic in (COMMANDS, DISTURBANCE)), health
     finally:
         outputs = [(stop_process(p, timeout=15), p.stdout.read()) for p in reversed(processes)]
         harness.close()

@@ -309,6 +309,12 @@ def test_an_unstable_design_controller_is_refused(tmp_path, domain_id):
     assert done.returncode == 2 and "does not stabilize" in done.stderr and "Traceback" not in done.stderr
 
 
+def _logs(folder: Path) -> str:
+    """The tails of a NodeProcesses log folder, for an assertion message."""
+    return "\n".join(f"--- {log.name}\n" + "\n".join(log.read_text().splitlines()[-15:])
+                     for log in sorted(folder.glob("*.log")))
+
+
 def test_killing_the_plant_faults_the_controller_and_killing_the_controller_trips_the_watchdog(tmp_path, domain_id,
                                                                                                ros_context):
     """kill -9 mid-run (realtime, separate processes)."""
@@ -323,16 +329,18 @@ def test_killing_the_plant_faults_the_controller_and_killing_the_controller_trip
                 plant = nodes.start("plant_sim", "--params-file", str(ROOT / "config" / "plant.yaml"),
                                     "-p", "mode:=realtime")
                 controller = nodes.start("controller", "-p", "state_timeout:=0.5")
-                assert harness.spin_until(lambda: 1 in phases, 60), "no phase 1"
-                harness.spin_for(0.5)
+                # the phase topic is latched with depth 1: a late discovery sees only the current phase
+                assert harness.spin_until(lambda: bool({1, 2} & set(phases)), 60), (victim, phases, _logs(tmp_path / victim))
+                harness.spin_for(0.2)
+                assert phases[-1] in (1, 2), phases  # mid-run: after phase 3 there is nothing to supervise
                 killed = time.monotonic()
                 (plant if victim == "plant_sim" else controller).kill()
                 if victim == "plant_sim":
-                    assert harness.spin_until(lambda: 255 in phases, 10), phases
+                    assert harness.spin_until(lambda: 255 in phases, 10), (phases, _logs(tmp_path / victim))
                     assert time.monotonic() - killed < 3.0
                 else:
                     log = tmp_path / victim / "plant_sim.log"
-                    assert harness.spin_until(lambda: "no command for" in log.read_text(), 10)
+                    assert harness.spin_until(lambda: "no command for" in log.read_text(), 10), _logs(tmp_path / victim)
                     assert time.monotonic() - killed < 3.0
     finally:
         harness.close()

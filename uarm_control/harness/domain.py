@@ -16,6 +16,10 @@ from typing import Iterator
 LOCK_DIR = Path(tempfile.gettempdir()) / "uarm_control_ros_domains"
 #: Valid Fast DDS domain ids with room for its port arithmetic.
 DOMAINS = range(1, 200)
+#: Claims made by this process so far: each claim starts its search one domain further, so
+#: consecutive runs of one process (one test after another) never reuse the domain just released
+#: while DDS state of its killed participants may linger (a Fast DDS lease lasts 20 s).
+_claims = 0
 
 
 def _make_private(fd: int) -> None:
@@ -29,7 +33,9 @@ def claim_domain() -> tuple[int, int]:
     LOCK_DIR.mkdir(mode=0o700, exist_ok=True)
     if LOCK_DIR.stat().st_uid == os.getuid():
         LOCK_DIR.chmod(0o700)
-    start = os.getpid() % len(DOMAINS)
+    global _claims
+    start = (os.getpid() + _claims) % len(DOMAINS)
+    _claims += 1
     for offset in range(len(DOMAINS)):
         domain = DOMAINS[(start + offset) % len(DOMAINS)]
         fd = os.open(LOCK_DIR / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o600)
