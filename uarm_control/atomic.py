@@ -64,3 +64,16 @@ def atomic_write_text(path: Path | str, text: str, *, fsync: bool = True) -> Non
     """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_path`)."""
     with atomic_path(path, fsync=fsync) as temporary:
         temporary.write_text(text, encoding="utf-8")
+
+
+def save_figure(figure, path: Path | str, *, dpi: int = 110) -> Path:
+    """Save a matplotlib figure whole to ``path`` (parents created; see :func:`atomic_path`).
+
+    ``figure`` needs only ``savefig`` (a ``matplotlib.figure.Figure`` with a canvas); the format
+    follows ``path``'s suffix.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, dpi=dpi)
+    return path

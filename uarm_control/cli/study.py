@@ -12,6 +12,11 @@
 UArm II in configuration AAA, through the nodes in lockstep → ``OUT/design.json``,
 ``OUT/bags/<case>``, ``OUT/results.json`` (one record per run), ``OUT/figures`` (Figs. 2–9).
 
+``--seed 004``: seed 004's LMI controllers K (with the robust-stability constraint) and K̂
+(without) of the flexible joint with their SSV analysis, and each on the nonlinear joint through
+the nodes in lockstep under Fig. 7(a)'s disturbance → ``OUT/design.json``, ``OUT/bags/<method>``,
+``OUT/results.json`` (γ, RS / NP / RP peaks, one record per run), ``OUT/figures`` (Figs. 3–7).
+
 Parameters of the nodes come from the shipped ``config/*.yaml`` (``--config DIR`` for others).
 """
 from __future__ import annotations
@@ -23,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..contract import APA_LAWS, SEED000, SEED000_DISTURBANCE_PROFILES, SEED001
+from ..contract import APA_LAWS, SEED000, SEED000_DISTURBANCE_PROFILES, SEED001, SEED004
 from ..harness.seed001 import run_seed001
+from ..harness.seed004 import run_seed004
 from ..harness.study import MARKER, StudyOptions, prepare_output, run_study
 
 __all__ = ["build_parser", "main"]
@@ -34,8 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="study", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="\n".join(__doc__.split("\n")[2:]))
-    p.add_argument("--seed", default=SEED000, choices=(SEED000, SEED001),
-                   help="000: the comparative study (default); 001: the Chen-Lee-Feng cases")
+    p.add_argument("--seed", default=SEED000, choices=(SEED000, SEED001, SEED004),
+                   help="000: the comparative study (default); 001: the Chen-Lee-Feng cases; "
+                        "004: the LMI controllers of the flexible joint")
     p.add_argument("--output", default="results", help="output folder (default: results)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing output folder even if it is not a previous study's")
@@ -95,6 +102,8 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"study: {error}") from None
     if args.seed == SEED001:
         return _seed001(args, out, jobs)
+    if args.seed == SEED004:
+        return _seed004(args, out, jobs)
     progress = Progress(len(options.laws) * len(options.disturbances), enabled=not args.no_progress)
 
     def done(record: dict) -> None:
@@ -130,6 +139,31 @@ def _seed001(args: argparse.Namespace, out: Path, jobs: int) -> int:
         weight = f"{R[0, 0]:g} I" if np.array_equal(R, R[0, 0] * np.eye(len(R))) else "(ω_z M_0(0))⁻¹"
         print(f"| {r['case']} | {r['model']} | {gamma} | {weight} | {r['rms_error_rad']:.4f} | "
               f"{r['max_abs_error_rad']:.3f} | {steady} | {r['peak_torque']:.1f} | {r['E_tau']:.1f} |")
+    print(f"wrote {out / MARKER}, {out / 'design.json'}, {len(results['runs'])} bags in {out / 'bags'}"
+          + (f", {len(results['figures'])} figures in {out / 'figures'}" if results["figures"] else "")
+          + f" in {results['study']['wall_time_s']:.1f} s")
+    return 0
+
+
+def _seed004(args: argparse.Namespace, out: Path, jobs: int) -> int:
+    results = run_seed004(out, jobs=min(jobs, os.cpu_count() or 1), config=args.config,
+                          figures=not args.no_figures, log=lambda message: print(message, flush=True))
+    print()
+    print("| controller | order (full / exported) | gamma (full / exported) | mu_RS peak | mu_NP peak | mu_RP peak "
+          "| 1/K(1) (rad per N·m) | solve (s) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for method, d in results["design"]["methods"].items():
+        peaks = {k: f"{d['ssv'][k]['peak']:.3f} / {d['exported']['ssv'][k]['peak']:.3f}" for k in ("RS", "NP", "RP")}
+        print(f"| {method} | {d['order']} / {d['exported']['order']} | {d['gamma']:.4f} / {d['exported']['gamma']:.4f} "
+              f"| {peaks['RS']} | {peaks['NP']} | {peaks['RP']} | {d['stationary_q_m_per_N_m']:.3f} "
+              f"| {d['solve_seconds']:.2f} |")
+    print()
+    print("| controller | max abs q_a (rad) | peak u (N·m) | beyond Psi before / after 25 s | mean q_m last 5 s (rad) |")
+    print("|---|---|---|---|---|")
+    for r in results["runs"]:
+        print(f"| {r['method']} | {r['max_abs_arm_rad']:.3f} | {r['peak_torque']:.2f} | "
+              f"{100 * r['high_stiffness_share_before']:.1f} % / {100 * r['high_stiffness_share_after']:.1f} % | "
+              f"{r['mean_motor_rad']:.4f} |")
     print(f"wrote {out / MARKER}, {out / 'design.json'}, {len(results['runs'])} bags in {out / 'bags'}"
           + (f", {len(results['figures'])} figures in {out / 'figures'}" if results["figures"] else "")
           + f" in {results['study']['wall_time_s']:.1f} s")

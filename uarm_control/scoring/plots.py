@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..atomic import atomic_path  # noqa: E402
+from ..atomic import save_figure  # noqa: E402
 from .bagdata import RunData  # noqa: E402
 from .metrics import RunScore  # noqa: E402
 from .paper import DISTURBANCE_TABLES, LAW_NAMES, law_name, paper_value  # noqa: E402
@@ -37,9 +37,7 @@ def phase_changes(run: RunData) -> list[tuple[float, int]]:
 
 
 def _save(figure: plt.Figure, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=120)
+    save_figure(figure, path, dpi=120)
     plt.close(figure)
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..atomic import atomic_path
+from ..atomic import save_figure
 from .bagdata import RunData
 
 __all__ = ["SEED001_FIGURES", "plot_seed001_figures", "plot_tracking_run"]
@@ -28,11 +28,8 @@ _LABELS = {"position": ("q", "rad"), "velocity": ("qÌ‡", "rad/s"), "effort": ("Ï
 
 
 def _save(figure: Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(figure)
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=110)
-    return path
+    return save_figure(figure, path)
 
 
 def _series(run: RunData, quantity: str) -> np.ndarray:

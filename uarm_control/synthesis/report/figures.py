@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from ...atomic import save_figure
 from ...contract import HINF, MU
 from ..lti import SS, lft_lower
 from ..mu import mu_frequency_sweep
@@ -44,8 +45,7 @@ def loop_transfer(plant, K: SS, omega: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    return path
+    return save_figure(fig, path, dpi=DPI)
 
 
 def _sensitivity_figure(pd, kind: str, w, wd, We, Wd, dt: float, path: Path) -> Path:

@@ -25,7 +25,7 @@ from ..reduction import modal_split
 from .analysis import Seed004Design, _peaks, default_omega, mu_curves
 from .plant import linearized_joint
 
-__all__ = ["FEEDBACK", "seed004_design_to_dict", "write_seed004_design",
+__all__ = ["FEEDBACK", "seed004_design_to_dict", "finite_json", "write_seed004_design",
            "load_seed004_controller", "Seed004Controller", "sampled_data_stable",
            "residualize_above_nyquist"]
 
@@ -93,18 +93,21 @@ def seed004_design_to_dict(designs: dict[str, Seed004Design], dt: float,
                         "W_T_dB": seed004.W_T_DB}}
 
 
+def finite_json(o):
+    """``o`` with every non-finite float replaced by ``None`` (JSON has no inf or NaN)."""
+    if isinstance(o, dict):
+        return {k: finite_json(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [finite_json(v) for v in o]
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    return o
+
+
 def write_seed004_design(path: str | os.PathLike, data: dict) -> Path:
     """Write ``data`` atomically as JSON (non-finite numbers → ``null``)."""
-    def clean(o):
-        if isinstance(o, dict):
-            return {k: clean(v) for k, v in o.items()}
-        if isinstance(o, (list, tuple)):
-            return [clean(v) for v in o]
-        if isinstance(o, float) and not math.isfinite(o):
-            return None
-        return o
     path = Path(path)
-    atomic_write_text(path, json.dumps(clean(data), indent=1) + "\n")
+    atomic_write_text(path, json.dumps(finite_json(data), indent=1) + "\n")
     return path
 
 

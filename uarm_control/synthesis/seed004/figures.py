@@ -7,6 +7,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ... import seed004
+from ...atomic import save_figure
 from ...contract import LMI_HINF, LMI_HINF_NOMINAL
 from ..discretize import c2d_zoh
 from .analysis import Seed004Design, default_omega, mu_curves, regulation_loop
@@ -83,6 +84,5 @@ def make_seed004_figures(designs: dict[str, Seed004Design], directory) -> list[P
     paths = []
     for name, fig in figs.items():
         fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
-        paths.append(out / name)
+        paths.append(save_figure(fig, out / name))
     return paths
