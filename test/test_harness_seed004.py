@@ -38,6 +38,9 @@ def test_the_files_of_the_contract_are_written(study_dir, results):
         assert all(d["ssv"][k]["peak"] > 0 and d["exported"]["ssv"][k]["peak"] > 0 for k in ("RS", "NP", "RP"))
         assert d["gamma"] > 0 and d["solve_seconds"] > 0
     assert [r["method"] for r in results["runs"]] == list(SEED004_METHODS)
+    attempts = results["design"]["problem_22"]
+    assert [a["robust_lmi_14d"] for a in attempts] == [True, False]
+    assert all(a["solved"] == (a["error"] is None) and (not a["solved"] or a["gamma"] > 0) for a in attempts)
     assert all((study_dir / "bags" / m / "metadata.yaml").exists() for m in SEED004_METHODS)
     assert {p.split("/")[-1] for p in results["figures"]} >= {
         "seed004_gain.png", "seed004_mu_rs.png", "seed004_mu_k.png", "seed004_steps.png", "seed004_fig7_nonlinear.png"}

@@ -10,7 +10,8 @@ seed's 50 s. A constant disturbance ``d`` on the arm is balanced at rest by ``u 
 equation gives ``τ_s = −d``, the motor equation ``u = τ_s``), so a controller of finite DC gain
 ``K(1)`` leaves the stationary motor error ``q_m = d / K(1)``; the seed's claim of none needs
 integral action (``K(1) = ∞``). ``results.json`` gives ``1 / K(1)`` per controller beside the
-recorded mean ``q_m`` of the last 5 s.
+recorded mean ``q_m`` of the last 5 s, and the outcome of the mixed formulation (22) (attempted
+with and without 14d; the exported controllers are problem (14)'s).
 """
 from __future__ import annotations
 
@@ -41,7 +42,7 @@ from ..experiment import ExperimentParameters
 from ..scoring import load_run
 from ..scoring.flexible_joint import score_flexible_joint
 from ..scoring.flexible_joint_plots import plot_flexible_joint_runs
-from ..synthesis.seed004.analysis import design_seed004
+from ..synthesis.seed004.analysis import design_seed004, try_mixed_formulation
 from ..synthesis.seed004.design_file import finite_json, seed004_design_to_dict, write_seed004_design
 from ..synthesis.seed004.figures import make_seed004_figures
 from .config import MODEL_PLANT_FILES, node_parameters
@@ -118,6 +119,11 @@ def run_seed004(out: Path, *, jobs: int = 1, config: Path | None = None, figures
     """The whole study into ``out`` (prepared: ``out/bags`` exists); returns ``results.json``'s content."""
     wall0 = time.perf_counter()
     designs = design_seed004(seed004.W_P_SLOW_POLE_LMI, log=log)
+    problem_22 = try_mixed_formulation(designs[SEED004_METHODS[0]].gp)
+    for attempt in problem_22:
+        log(f"problem (22), 14d {'on' if attempt['robust_lmi_14d'] else 'off'}: "
+            + (f"gamma {attempt['gamma']:.4f}" if attempt["solved"] else f"not solved ({attempt['error']})")
+            + f", {attempt['seconds']:.2f} s")
     dt = 1.0 / float(node_parameters(CONTROLLER_NODE, config)["rate_hz"])
     data = seed004_design_to_dict(designs, dt, seed004.W_P_SLOW_POLE_LMI)
     design_file = write_seed004_design(out / "design.json", data)
@@ -143,7 +149,8 @@ def run_seed004(out: Path, *, jobs: int = 1, config: Path | None = None, figures
     results = {"study": {"seed": "004", "wall_time_s": round(time.perf_counter() - wall0, 3), "jobs": jobs,
                          "machine": {"python": platform.python_version(), "platform": platform.platform()}},
                "design": {"file": str(design_file), "feedback": data["feedback"], "weights": data["weights"],
-                          "methods": {m: _design_record(e) for m, e in data["methods"].items()}},
+                          "methods": {m: _design_record(e) for m, e in data["methods"].items()},
+                          "problem_22": problem_22},
                "runs": records, "figures": [str(p) for p in written]}
     atomic_write_text(out / "results.json", json.dumps(finite_json(results), indent=2) + "\n")
     return results

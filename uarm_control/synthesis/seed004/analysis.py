@@ -21,11 +21,11 @@ from ...contract import LMI_HINF, LMI_HINF_NOMINAL
 from ..lti import SS, is_stable, lft_lower
 from ..mu import mu_upper_bound
 from ..norms import NormError, h2_norm, hinf_norm
-from .lmi import LmiResult, lmi_hinf_synthesis
+from .lmi import LmiInfeasibleError, LmiResult, lmi_hinf_synthesis
 from .plant import GeneralizedPlant004, Weights, generalized_plant, linearized_joint
 
 __all__ = ["Seed004Design", "design_seed004", "mu_curves", "closed_loop_response", "regulation_loop", "DECAY",
-           "RECENTER", "default_omega"]
+           "RECENTER", "default_omega", "try_mixed_formulation"]
 
 #: required closed-loop decay rate of the LMIs (1/s), far below the slowest weight pole 0.01
 DECAY: float = 1e-4
@@ -146,4 +146,30 @@ def design_seed004(slow_pole: float | None = seed004.W_P_SLOW_POLE_LMI, *,
         if log:
             log(f"{method}: gamma {out[method].gamma:.4f} (solver {res.gamma_solver:.4f}), "
                 f"{time.perf_counter() - t0:.2f} s")
+    return out
+
+
+def try_mixed_formulation(gp: GeneralizedPlant004, *, solver: str = "CLARABEL",
+                          omega: np.ndarray | None = None) -> list[dict]:
+    """Problem (22) (``formulation="mixed"``) with and without (14d), as attempted by ``study --seed 004``.
+
+    Returns one record per attempt: ``{robust_lmi_14d, solver, solved, error, seconds}`` and, when
+    solved, ``gamma`` and the μ ``ssv`` peaks recomputed from the controller. Measured here with
+    W_P's pole at 0.01: CLARABEL fails in < 1 s on both, SCS reports them infeasible (inaccurate)
+    after ≈ 16 s (docs/seed004.md).
+    """
+    omega = default_omega() if omega is None else omega
+    out = []
+    for robust in (True, False):
+        t0 = time.perf_counter()
+        record: dict = {"robust_lmi_14d": robust, "solver": solver, "solved": False, "error": None}
+        try:
+            res = lmi_hinf_synthesis(gp, robust=robust, formulation="mixed", kappa=seed004.KAPPA,
+                                     solver=solver, decay=DECAY, recenter=RECENTER)
+            d = _evaluate(f"problem (22), 14d={robust}", gp, res, omega)
+            record.update(solved=True, gamma=d.gamma, ssv=d.peaks)
+        except (LmiInfeasibleError, NormError) as error:
+            record["error"] = str(error)
+        record["seconds"] = round(time.perf_counter() - t0, 3)
+        out.append(record)
     return out
