@@ -1,4 +1,5 @@
-# uarm_plant defaults that reproduce seed 000's experiment (APA, joint 3 braked for phase 1).
+# uarm_plant: the clean rig of seed 000's experiment (APA, joint 3 braked for phase 1), the
+# rig before calibration (study --rig default); the fitted rig is plant_calibrated.yaml.
 # Use: plant_sim --ros-args --params-file config/plant.yaml
 # Every value and its reason: docs/assumptions.md ("Emulated rig").
 uarm_plant:
@@ -15,10 +16,17 @@ uarm_plant:
     gravity: 0.0                  # horizontal plane
     payload_mass: 0.05            # kg at the tip of link 3, unknown to the controller
     friction_viscous: [0.001, 0.001, 0.001]   # N m s/rad
-    friction_coulomb: [0.002, 0.002, 0.002]   # N m
-    friction_smoothing_velocity: 0.01         # rad/s
+    friction_coulomb: [0.002, 0.002, 0.002]   # N m (sliding level)
+    friction_static: [0.0, 0.0, 0.0]          # N m break-away level (below Coulomb: = Coulomb, no excess)
+    friction_stribeck_velocity: 0.02          # rad/s
     torque_limit: [2.0, 2.0, 2.0]             # N m
+    amplifier_deadzone: [0.0, 0.0, 0.0]       # N m
+    command_delay: 0              # whole periods between the command and the amplifier
+    actuator_time_constant: 0.0   # s, first-order torque lag (0: none)
+    disturbance_input: external   # external: a torque of its own; motor: added to the command at the amplifier
     encoder_resolution: 0.0001227184630308513 # 2 pi / 51200 rad
+    encoder_noise: 0.0            # rad (standard deviation of the reading's noise)
+    noise_seed: 0
     velocity_cutoff_hz: 100.0
     brake_engage_delay: 0.015     # s
     brake_release_delay: 0.010    # s

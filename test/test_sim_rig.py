@@ -13,7 +13,7 @@ from uarm_control.models.flexible_joint import (
     FlexibleJointParameters,
 )
 from uarm_control.sim.config import DEFAULT_ENCODER_RESOLUTION, RigConfig
-from uarm_control.sim.nonidealities import JointFriction, VelocityEstimator, quantize
+from uarm_control.sim.nonidealities import VelocityEstimator, quantize
 from uarm_control.sim.rig import RigSimulator, solve_spd
 
 RNG = np.random.default_rng(7)
@@ -177,15 +177,6 @@ def test_velocity_estimator_tracks_a_ramp():
         v = est.update(np.array([0.5 * k * 1e-3]))
     assert v[0] == pytest.approx(0.5, rel=1e-9)
     assert quantize(np.array([0.26]), 0.1)[0] == pytest.approx(0.3)
-
-
-def test_smoothed_coulomb_friction():
-    f = JointFriction(np.array([0.01]), np.array([0.02]), 0.01)
-    assert f.torque([0.0])[0] == 0.0
-    assert f.torque([1.0])[0] == pytest.approx(0.01 + 0.02, rel=1e-6)
-    assert f.torque([-1.0])[0] == pytest.approx(-0.03, rel=1e-6)
-    v = np.linspace(-0.05, 0.05, 1001)
-    assert np.all(np.diff(f.torque(v)) > 0)  # smooth and monotonic through zero
 
 
 def test_ideal_turns_every_nonideality_off():

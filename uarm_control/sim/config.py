@@ -47,11 +47,22 @@ class RigConfig:
     payload_mass: float | None = None
     friction_viscous: tuple[float, ...] | None = None
     friction_coulomb: tuple[float, ...] | None = None
-    friction_smoothing_velocity: float = 0.01
+    #: Break-away level per joint (N·m); below friction_coulomb: no Stribeck excess. ``None``: none.
+    friction_static: tuple[float, ...] | None = None
+    friction_stribeck_velocity: float = 0.02
     torque_limit: tuple[float, ...] | None = None
     encoder_resolution: float = DEFAULT_ENCODER_RESOLUTION
+    #: Standard deviation of the encoder reading's noise (rad), and its generator's seed.
+    encoder_noise: float = 0.0
+    noise_seed: int = 0
     velocity_cutoff_hz: float = 100.0
     velocity_from_encoder: bool = True
+    #: The drive (:mod:`.actuator`): delay in whole periods, torque lag (s), deadzone per joint (N·m).
+    command_delay: int = 0
+    actuator_time_constant: float = 0.0
+    amplifier_deadzone: tuple[float, ...] | None = None
+    #: ``external`` (a torque of its own) or ``motor`` (added to the command at the amplifier).
+    disturbance_input: str = "external"
     brake_engage_delay: float = 0.015
     #: Emergency stop when a joint's speed exceeds this (rad/s): a runaway, not a motion.
     max_velocity: float = 100.0
@@ -64,7 +75,8 @@ class RigConfig:
             raise ValueError(f"substeps must be a positive integer, got {self.substeps}")
         if not (self.max_velocity > 0.0):
             raise ValueError(f"max_velocity must be > 0, got {self.max_velocity}")
-        for name in ("brake_engage_delay", "brake_release_delay", "encoder_resolution"):
+        for name in ("brake_engage_delay", "brake_release_delay", "encoder_resolution", "encoder_noise",
+                     "actuator_time_constant"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"{name} must be finite and >= 0, got {value}")
@@ -79,8 +91,9 @@ class RigConfig:
         if not self.ideal:
             return self
         return replace(self, payload_mass=0.0, friction_viscous=(0.0,), friction_coulomb=(0.0,),
-                       torque_limit=(math.inf,), encoder_resolution=0.0, velocity_cutoff_hz=0.0,
-                       velocity_from_encoder=False,
+                       friction_static=(0.0,), torque_limit=(math.inf,), encoder_resolution=0.0,
+                       encoder_noise=0.0, velocity_cutoff_hz=0.0, velocity_from_encoder=False,
+                       command_delay=0, actuator_time_constant=0.0, amplifier_deadzone=(0.0,),
                        brake_engage_delay=0.0, brake_release_delay=0.0)
 
 

@@ -1,59 +1,48 @@
-"""Non-idealities that make the emulated rig behave like hardware rather than a textbook model.
+"""The rig's sensors: encoder noise and quantization, and the velocity estimate.
 
-Each is a small, separately testable piece: joint friction, motor torque saturation, encoder
-quantization and the rig's velocity estimate. Defaults and their reasons are in
-``docs/assumptions.md``; :class:`~uarm_control.sim.rig.RigConfig` switches them all off with
-``ideal=True``.
+(Friction is :mod:`.friction`, the drive between command and joint :mod:`.actuator`.) Defaults
+and their reasons are in ``docs/assumptions.md``; :class:`~uarm_control.sim.config.RigConfig`
+switches every non-ideality off with ``ideal=True``.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
 
-from ..models.base import FloatArray
+__all__ = ["EncoderNoise", "quantize", "VelocityEstimator"]
 
 
-@dataclass(frozen=True)
-class JointFriction:
-    """Viscous plus smoothed Coulomb friction per joint.
-
-    .. math::  \\tau_f(\\dot q) = b_v \\dot q + F_c \\tanh(\\dot q / v_s)
-
-    The ``tanh`` makes the Coulomb part smooth (Lipschitz with slope ``F_c / v_s``) so a
-    fixed-step integrator stays accurate through velocity reversals.
+class EncoderNoise:
+    """Gaussian reading noise of standard deviation ``sigma`` (rad) per joint and sample, from a
+    generator seeded with ``seed``: the same seed gives the same noise sequence after every
+    :meth:`reset`. ``sigma == 0`` gives zeros and draws nothing.
     """
 
-    viscous: FloatArray
-    """b_v per joint (N·m·s/rad)."""
-    coulomb: FloatArray
-    """F_c per joint (N·m)."""
-    smoothing_velocity: float
-    """v_s (rad/s): velocity at which the Coulomb term reaches tanh(1) ≈ 76 % of F_c."""
+    BLOCK = 4096  # samples drawn at a time (one numpy call per block instead of per period)
 
-    def __post_init__(self) -> None:
-        if self.smoothing_velocity <= 0.0:
-            raise ValueError("friction smoothing velocity must be > 0")
-        if np.any(np.asarray(self.viscous) < 0.0) or np.any(np.asarray(self.coulomb) < 0.0):
-            raise ValueError("friction coefficients must be >= 0")
+    def __init__(self, n: int, sigma: float, seed: int) -> None:
+        if not (sigma >= 0.0 and math.isfinite(sigma)):
+            raise ValueError(f"encoder_noise must be finite and >= 0, got {sigma}")
+        self.n, self.sigma, self.seed = n, float(sigma), int(seed)
+        self.reset()
 
-    @property
-    def is_zero(self) -> bool:
-        return not (np.any(self.viscous) or np.any(self.coulomb))
+    def reset(self) -> None:
+        self._rng = np.random.default_rng(self.seed)
+        self._block: list[list[float]] = []
+        self._next = 0
 
-    def torque(self, qd: ArrayLike) -> FloatArray:
-        """Friction torque opposing motion, to be added to ``b(q, qd)`` (N·m)."""
-        qd = np.asarray(qd, dtype=float)
-        return self.viscous * qd + self.coulomb * np.tanh(qd / self.smoothing_velocity)
-
-
-def motor_torque(command: Sequence[float], enabled: Sequence[float], limit: Sequence[float]) -> list[float]:
-    """Torque the motors deliver: 0 where the motor is off (``enabled`` 0), then clipped to
-    ``[-limit, +limit]`` per joint."""
-    return [min(max(c * m, -lim), lim) for c, m, lim in zip(command, enabled, limit)]
+    def sample(self) -> list[float]:
+        """The noise of the next reading, one value per joint (rad)."""
+        if self.sigma == 0.0:
+            return [0.0] * self.n
+        if self._next == len(self._block):
+            self._block = (self.sigma * self._rng.standard_normal((self.BLOCK, self.n))).tolist()
+            self._next = 0
+        row = self._block[self._next]
+        self._next += 1
+        return row
 
 
 def quantize(position: Sequence[float], resolution: float) -> list[float]:

@@ -19,6 +19,7 @@ from ..contract import (
     split_names,
 )
 from ..models import build_model, default_payload
+from .actuator import EXTERNAL, MOTOR
 from .config import DEFAULT_ENCODER_RESOLUTION, RigConfig
 from .rig import RigSimulator
 
@@ -55,11 +56,23 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
                       "viscous friction per joint (N m s/rad)"),
         ParameterSpec("friction_coulomb", [model.rig_friction[1]] * n,
                       "Coulomb friction per joint (N m)"),
-        ParameterSpec("friction_smoothing_velocity", RigConfig.friction_smoothing_velocity,
-                      "velocity scale of the tanh-smoothed Coulomb friction (rad/s)"),
+        ParameterSpec("friction_static", [0.0] * n,
+                      "break-away (stiction) level per joint (N m): a joint at rest sticks while the torque "
+                      "holding it stays below; below friction_coulomb: no excess (the level is friction_coulomb)"),
+        ParameterSpec("friction_stribeck_velocity", RigConfig.friction_stribeck_velocity,
+                      "speed over which the sliding friction falls from friction_static to friction_coulomb (rad/s)"),
         ParameterSpec("torque_limit", [float(x) for x in model.default_torque_limit],
                       "motor torque limit per joint (N m)"),
+        ParameterSpec("amplifier_deadzone", [0.0] * n,
+                      "amplifier deadzone per joint (N m): |command| below it gives no torque, above it less by it"),
+        ParameterSpec("command_delay", 0, "whole periods between a command and the amplifier"),
+        ParameterSpec("actuator_time_constant", 0.0, "first-order lag of the motor torque (s); 0: none"),
+        ParameterSpec("disturbance_input", EXTERNAL,
+                      f"{EXTERNAL}: the disturbance is a torque of its own; {MOTOR}: added to the motor command "
+                      "before saturation (and reported in effort)"),
         ParameterSpec("encoder_resolution", DEFAULT_ENCODER_RESOLUTION, "encoder quantum (rad)"),
+        ParameterSpec("encoder_noise", 0.0, "standard deviation of the encoder reading's noise (rad)"),
+        ParameterSpec("noise_seed", 0, "seed of the encoder noise (the same seed gives the same run)"),
         ParameterSpec("velocity_cutoff_hz", RigConfig.velocity_cutoff_hz,
                       "low-pass cutoff of the differenced-encoder velocity (Hz)"),
         ParameterSpec("brake_engage_delay", RigConfig.brake_engage_delay, "brake engagement delay (s)"),
@@ -87,6 +100,12 @@ def plant_parameter_defaults(model_name: str = UARM2) -> dict[str, Any]:
     return {MODEL_PARAMETER.name: model_name, **parameter_defaults(plant_parameter_specs(model_name))}
 
 
+def _whole(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not float(value).is_integer():
+        raise ValueError(f"{name} must be a whole number, got {value!r}")
+    return int(value)
+
+
 def rig_from(values: Mapping[str, Any]) -> RigSimulator:
     """The rig of the plant parameters ``values`` (``model`` and every :func:`plant_parameter_specs` name).
 
@@ -108,8 +127,13 @@ def rig_from(values: Mapping[str, Any]) -> RigSimulator:
         model=model_name, rate_hz=float(values["rate_hz"]), substeps=int(values["substeps"]),
         ideal=bool(values["ideal"]), gravity=float(values["gravity"]), payload_mass=float(values["payload_mass"]),
         friction_viscous=tuple(values["friction_viscous"]), friction_coulomb=tuple(values["friction_coulomb"]),
-        friction_smoothing_velocity=float(values["friction_smoothing_velocity"]),
+        friction_static=tuple(values["friction_static"]),
+        friction_stribeck_velocity=float(values["friction_stribeck_velocity"]),
         torque_limit=tuple(values["torque_limit"]), encoder_resolution=float(values["encoder_resolution"]),
+        encoder_noise=float(values["encoder_noise"]), noise_seed=_whole(values["noise_seed"], "noise_seed"),
+        command_delay=_whole(values["command_delay"], "command_delay"),
+        actuator_time_constant=float(values["actuator_time_constant"]),
+        amplifier_deadzone=tuple(values["amplifier_deadzone"]), disturbance_input=str(values["disturbance_input"]),
         velocity_cutoff_hz=float(values["velocity_cutoff_hz"]),
         brake_engage_delay=float(values["brake_engage_delay"]),
         brake_release_delay=float(values["brake_release_delay"]), max_velocity=float(values["max_velocity"]))

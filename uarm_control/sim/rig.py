@@ -17,6 +17,17 @@ impulse acts along the held joint only, so the generalized momenta of the free j
 Brake engagement and release take effect after a configurable delay, at the first integrator
 substep boundary at or after the request time plus the delay.
 
+Friction, drive, sensor
+-----------------------
+Friction is the stick–slip model of :mod:`.friction`: at every substep a joint at rest whose
+holding torque stays within its static level is held exactly like a braked joint (the holding
+torques are solved with the other joints' constrained dynamics; the one that exceeds its level
+most breaks away first); a sliding joint's velocity reversal inside a substep is located like a
+spring kink and its velocity set to exactly zero there. The drive (:mod:`.actuator`) turns the
+command into the applied torque (delay, deadzone, saturation, lag; the disturbance at the
+amplifier with ``disturbance_input: motor``); the encoder reads the true position plus seeded
+Gaussian noise, quantized.
+
 (Size: about 480 lines, one class whose hot path — advance, substeps, RK4, sensing, the emergency
 stop — is kept in one place; its settings and input checks are in :mod:`.config`.)
 """
@@ -31,8 +42,10 @@ from numpy.typing import ArrayLike
 
 from ..models import RobotModel, build_model, default_payload
 from ..models.base import FloatArray
+from .actuator import Drive, DriveSettings
 from .config import RigConfig, checked_vector, parse_configuration, per_joint
-from .nonidealities import JointFriction, VelocityEstimator, motor_torque, quantize
+from .friction import StickSlipFriction
+from .nonidealities import EncoderNoise, VelocityEstimator, quantize
 
 
 @dataclass
@@ -92,19 +105,25 @@ class RigSimulator:
         self.substep = self.period / self.substeps
         viscous = model.rig_friction[0] if cfg.friction_viscous is None else cfg.friction_viscous
         coulomb = model.rig_friction[1] if cfg.friction_coulomb is None else cfg.friction_coulomb
-        self.friction = JointFriction(per_joint(viscous, n, "friction_viscous"),
-                                      per_joint(coulomb, n, "friction_coulomb"),
-                                      cfg.friction_smoothing_velocity)
+        static = 0.0 if cfg.friction_static is None else cfg.friction_static
+        self.friction = StickSlipFriction(tuple(per_joint(viscous, n, "friction_viscous").tolist()),
+                                          tuple(per_joint(coulomb, n, "friction_coulomb").tolist()),
+                                          tuple(per_joint(static, n, "friction_static").tolist()),
+                                          float(cfg.friction_stribeck_velocity))
         limit = self.model.default_torque_limit if cfg.torque_limit is None else cfg.torque_limit
         self.torque_limit = per_joint(limit, n, "torque_limit")
-        if np.any(self.torque_limit < 0.0):
-            raise ValueError("torque limits must be >= 0")
-        self._limit_list = self.torque_limit.tolist()
+        deadzone = 0.0 if cfg.amplifier_deadzone is None else cfg.amplifier_deadzone
+        self.drive = Drive(DriveSettings(tuple(self.torque_limit.tolist()), int(cfg.command_delay),
+                                         float(cfg.actuator_time_constant),
+                                         tuple(per_joint(deadzone, n, "amplifier_deadzone").tolist()),
+                                         cfg.disturbance_input), self.substep)
         self._friction_on = not self.friction.is_zero
+        self._sticks = self.friction.sticks
+        self._static_level = self.friction.static_level
+        #: joints whose velocity reversals are located (those with a sliding level)
+        self._watch_velocity = [i for i in range(n) if self.friction.static_level[i] > 0.0]
         self._has_kinks = self.model.switching_functions([0.0] * n) is not None
-        self._bv = self.friction.viscous.tolist()
-        self._fc = self.friction.coulomb.tolist()
-        self._vs = float(self.friction.smoothing_velocity)
+        self._noise = EncoderNoise(n, cfg.encoder_noise, cfg.noise_seed)
         self.initial_configuration = configuration or self.model.default_configuration
         self.initial_motor_mask = parse_configuration(self.initial_configuration, n)
         self.initial_brakes = tuple(self.model.joint_index(j) for j in brakes_engaged)
@@ -132,6 +151,8 @@ class RigSimulator:
         self.held[list(self.initial_brakes)] = True
         self._pending: list[_BrakeEvent] = []
         self._applied = [0.0] * self.n
+        self.drive.reset()
+        self._noise.reset()
         self.brake_energy_loss = 0.0
         #: Why the rig stopped itself (emergency stop), ``None`` while it runs; cleared by :meth:`reset`.
         self.estop_cause: str | None = None
@@ -170,6 +191,9 @@ class RigSimulator:
     def _update_free_set(self) -> None:
         self._free_list = np.flatnonzero(~self.held).tolist()
         self._held_list = np.flatnonzero(self.held).tolist()
+        # the substep's sliding joints, their motion directions, and the joints held (brake or stiction)
+        self._moving, self._locked = self._free_list, self._held_list
+        self._direction = [0.0] * self.n
 
     # -- actuators -------------------------------------------------------------------------------
     def request_brake(self, joint: int, engage: bool) -> float:
@@ -244,15 +268,11 @@ class RigSimulator:
     def _acceleration(self, q: list[float], qd: list[float], force: list[float]) -> list[float]:
         n = self.n
         qdd = [0.0] * n
-        free = self._free_list
+        free = self._moving
         if not free:
             return qdd
         M, b = self.model.mass_matrix_and_bias_lists(q, qd)
-        if self._friction_on:
-            bv, fc, vs, tanh = self._bv, self._fc, self._vs, math.tanh
-            rhs_all = [force[i] - b[i] - bv[i] * qd[i] - fc[i] * tanh(qd[i] / vs) for i in range(n)]
-        else:
-            rhs_all = [force[i] - b[i] for i in range(n)]
+        rhs_all = self._net_torque(force, b, qd)
         if len(free) == n:
             x = solve_spd(M, rhs_all)
             return x
@@ -261,29 +281,90 @@ class RigSimulator:
             qdd[i] = x[k]
         return qdd
 
+    def _net_torque(self, force: list[float], b: list[float], qd: list[float]) -> list[float]:
+        """``force − b − τ_f`` per joint, friction of the sliding joints in their substep directions."""
+        if not self._friction_on:
+            return [force[i] - b[i] for i in range(self.n)]
+        slide, direction = self.friction.sliding_torque, self._direction
+        return [force[i] - b[i] - slide(i, qd[i], direction[i]) for i in range(self.n)]
+
+    def _contact_state(self, force: list[float]) -> None:
+        """Which free joints stick for the next substep, and the sliding joints' directions.
+
+        A free joint at rest (velocity exactly 0) that can stick is held if the torque needed to
+        hold it, with the others moving, is within its static level; else the joint whose
+        holding torque exceeds its level most breaks away (in that torque's direction) and the
+        rest are solved again.
+        """
+        free = self._free_list
+        self._moving, self._locked = free, self._held_list
+        if not self._friction_on:
+            return
+        qd = self._qd
+        self._direction = direction = [0.0 if v == 0.0 else math.copysign(1.0, v) for v in qd]
+        candidates = [i for i in free if qd[i] == 0.0 and self._sticks[i]]
+        if not candidates:
+            return
+        q, level = self._q, self._static_level
+        M, b = self.model.mass_matrix_and_bias_lists(q, qd)
+        stuck = list(candidates)
+        while True:
+            moving = [i for i in free if i not in stuck]
+            rhs = self._net_torque(force, b, qd)
+            qdd = solve_spd([[M[i][j] for j in moving] for i in moving], [rhs[i] for i in moving]) if moving else []
+            worst, worst_excess = -1, 0.0
+            for j in stuck:
+                hold = force[j] - b[j] - sum(M[j][k] * a for k, a in zip(moving, qdd))
+                excess = abs(hold) - level[j]
+                if excess > worst_excess:
+                    worst, worst_excess, worst_sign = j, excess, math.copysign(1.0, hold)
+            if worst < 0:
+                break
+            stuck.remove(worst)
+            direction[worst] = worst_sign
+        self._moving = moving
+        self._locked = sorted(self._held_list + stuck)
+
+    def _switching(self) -> list[float] | None:
+        """The substep's switching functions: the model's kinks (of q), then ``direction·q̇`` of
+        each watched sliding joint (it crosses zero where the joint stops)."""
+        kinks = self.model.switching_functions(self._q) if self._has_kinks else None
+        if not (self._friction_on and self._watch_velocity):
+            return kinks
+        qd, direction = self._qd, self._direction
+        velocities = [direction[i] * qd[i] if direction[i] != 0.0 and i in self._moving else 1.0
+                      for i in self._watch_velocity]
+        return velocities if kinks is None else kinks + velocities
+
     def _substep(self, force: list[float], h: float, depth: int = 0) -> None:
-        """One RK4 substep; for models with kinks, split it at the kink it would cross."""
-        switching = self.model.switching_functions
-        s0 = switching(self._q) if self._has_kinks else None
+        """One RK4 substep: stiction decided at its start; split at the first kink it would cross
+        or where a sliding joint stops (that joint's velocity is then set to exactly zero)."""
+        self._contact_state(force)
+        s0 = self._switching()
         if s0 is None:
             self._rk4(force, h)
             return
         q0, qd0 = self._q, self._qd
         self._rk4(force, h)
-        s1 = switching(self._q)
+        s1 = self._switching()
         crossings = [(a / (a - b), i) for i, (a, b) in enumerate(zip(s0, s1))
                      if (a < 0.0) != (b < 0.0) and a != b]
         if not crossings or depth >= 8:
             return
-        fraction, index = min(crossings)  # the first kink reached
+        fraction, index = min(crossings)  # the first switch reached
         a = s0[index]
-        for _ in range(4):  # secant refinement of the crossing time of that kink
+        for _ in range(4):  # secant refinement of the crossing time of that switch
             self._q, self._qd = q0, qd0
             self._rk4(force, fraction * h)
-            at = switching(self._q)[index]
+            at = self._switching()[index]
             if abs(at) < 1e-14 or a == at:
                 break
             fraction = min(1.0, max(1e-6, fraction * a / (a - at)))
+        kinks = len(s0) - len(self._watch_velocity) if self._friction_on and self._watch_velocity else len(s0)
+        if index >= kinks:  # a sliding joint stopped here: at rest exactly
+            joint = self._watch_velocity[index - kinks]
+            self._qd = list(self._qd)
+            self._qd[joint] = 0.0
         self._substep(force, (1.0 - fraction) * h, depth + 1)
 
     def _rk4(self, force: list[float], h: float) -> None:
@@ -299,7 +380,7 @@ class RigSimulator:
         h6 = h / 6.0
         q_new = [q[i] + h6 * (qd[i] + 2.0 * (v2[i] + v3[i]) + v4[i]) for i in range(n)]
         qd_new = [qd[i] + h6 * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i]) for i in range(n)]
-        for i in self._held_list:  # held joints: position untouched to the bit, velocity exactly 0
+        for i in self._locked:  # held joints (brake or stiction): position untouched to the bit, velocity 0
             q_new[i] = q[i]
             qd_new[i] = 0.0
         self._q, self._qd = q_new, qd_new
@@ -355,6 +436,7 @@ class RigSimulator:
         self.held[:] = True
         self._qd = [0.0] * self.n
         self._applied = [0.0] * self.n
+        self.drive.reset()
         self.brake_revision += 1
         self._update_free_set()
 
@@ -366,18 +448,24 @@ class RigSimulator:
         self._sense()
 
     def _integrate(self, command: list[float], tau_d: list[float] | None) -> None:
-        applied = motor_torque(command, self._motor_mask_list, self._limit_list)
-        force = applied if tau_d is None else [a + d for a, d in zip(applied, tau_d)]
+        drive = self.drive
+        target = drive.target(command, tau_d, self._motor_mask_list)
+        external = tau_d if tau_d is not None and not drive.motor_disturbance else None
+        constant = drive.ideal
+        applied = target if constant else [0.0] * self.n
         for _ in range(self.substeps):
             if self._pending and self._pending[0].tick <= self._tick:
                 self._apply_due_events()
-            self._substep(force, self.substep)
+            torque = target if constant else drive.substep_torque(target)
+            if not constant:
+                applied = [a + t for a, t in zip(applied, torque)]
+            self._substep(torque if external is None else [t + d for t, d in zip(torque, external)], self.substep)
             self._tick += 1
         if self._pending and self._pending[0].tick <= self._tick:
             # events due exactly at the end of the period act before the state is reported
             self._apply_due_events()
         self.step_index += 1
-        self._applied = applied
+        self._applied = applied if constant else [a / self.substeps for a in applied]
         self._sense()
 
     def _apply_due_events(self) -> None:
@@ -387,7 +475,11 @@ class RigSimulator:
 
     def _sense(self) -> None:
         """Encoder reading and velocity estimate of the current true state."""
-        self._measured_position = quantize(self._q, self.config.encoder_resolution)
+        if self._noise.sigma:
+            reading = [q + e for q, e in zip(self._q, self._noise.sample())]
+        else:
+            reading = self._q
+        self._measured_position = quantize(reading, self.config.encoder_resolution)
         if self.config.velocity_from_encoder:
             self._measured_velocity = self._velocity.update(self._measured_position)
         else:
