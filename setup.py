@@ -33,6 +33,7 @@ setup(
             f"recorder = {PACKAGE}.nodes.recorder:main",
             f"score = {PACKAGE}.cli.score:main",
             f"study = {PACKAGE}.cli.study:main",
+            f"calibrate = {PACKAGE}.cli.calibrate:main",
         ],
     },
 )

@@ -99,7 +99,9 @@ def test_scores_match_closed_form(synthetic_bags, storage):
     assert score.T_f == pytest.approx(t_f, rel=1e-12)
     assert score.missing_periods == 0 and score.complete
     assert score.record() == {"bag": str(synthetic_bags[storage]), "controller": "mu", "disturbance": "td1",
-                              "E_tau": score.E_tau, "L2_deg": score.L2_deg, "T_f": score.T_f}
+                              "E_tau": score.E_tau, "L2_deg": score.L2_deg, "L2_sq_deg": score.L2_sq_deg,
+                              "T_f": score.T_f}
+    assert score.L2_sq_deg == pytest.approx(l2_deg ** 2, rel=1e-9)  # the mean square, deg²
     assert phase_changes(run) == [(K * 1e-3, 2), ((N - M) * 1e-3, 3)]
 
 
@@ -201,7 +203,7 @@ def test_cli_writes_table_json_csv_and_figures(synthetic_bags, tmp_path, capsys)
     assert "| μ-synthesis |" in printed and "| 1.20 | 4.6 |" in printed and "| 1.78 | 4.9 |" in printed
     assert L2_UNIT_NOTE in printed
     records = json.loads((out / "scores.json").read_text())
-    assert [set(r) for r in records] == [{"bag", "controller", "disturbance", "E_tau", "L2_deg", "T_f"}] * 2
+    assert [set(r) for r in records] == [{"bag", "controller", "disturbance", "E_tau", "L2_deg", "L2_sq_deg", "T_f"}] * 2
     e_tau, l2_deg, t_f = closed_form()
     assert records[0]["E_tau"] == pytest.approx(e_tau, rel=1e-9) and records[0]["L2_deg"] == pytest.approx(l2_deg)
     rows = list(csv.DictReader((out / "scores.csv").open()))

@@ -31,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag directories (sqlite3 or mcap)")
     parser.add_argument("--paper", action="store_true", help="show seed 000's Tables 6-8 values beside ours")
     parser.add_argument("--json", metavar="PATH", help="write one record per bag: bag, controller, "
-                                                        "disturbance, E_tau, L2_deg, T_f")
+                                                        "disturbance, E_tau, L2_deg, L2_sq_deg, T_f")
     parser.add_argument("--csv", metavar="PATH", help="write the same records as CSV")
     parser.add_argument("--plot", metavar="DIR", help="write per-run figures and comparison.png to DIR")
     return parser

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..contract import APA_LAWS, SEED000, SEED000_DISTURBANCE_PROFILES, SEED001, SEED004
+from ..harness.config import DEFAULT_RIG, RIGS, rig_plant_parameters
 from ..harness.seed001 import run_seed001
 from ..harness.seed004 import run_seed004
 from ..harness.study import MARKER, StudyOptions, prepare_output, run_study
@@ -54,6 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime", action="store_true",
                    help="separate processes in realtime mode instead of lockstep in this process")
     p.add_argument("--config", type=Path, help="folder with plant.yaml, controller.yaml, disturbance.yaml")
+    p.add_argument("--rig", default=DEFAULT_RIG,
+                   help=f"seed 000's plant: {', '.join(RIGS)} (config/plant.yaml, it with ideal: true, "
+                        f"config/plant_calibrated.yaml) or a plant params file (default: {DEFAULT_RIG}, the rig "
+                        "fitted to the seed's Tables 6-7 by calibrate)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--jobs", type=int, default=0,
@@ -95,7 +100,12 @@ def main(argv: list[str] | None = None) -> int:
     options = StudyOptions(output=Path(args.output), overwrite=args.overwrite, design_file=args.design_file,
                            laws=tuple(args.laws), disturbances=tuple(args.disturbances), storage=args.storage,
                            realtime=args.realtime, config=args.config, figures=not args.no_figures, jobs=jobs,
+                           rig=args.rig,
                            command="study " + " ".join(argv if argv is not None else sys.argv[1:]))
+    try:
+        rig_plant_parameters(args.rig, args.config)  # a bad --rig fails before anything is written
+    except (FileNotFoundError, ValueError) as error:
+        raise SystemExit(f"study: {error}") from None
     try:
         out = prepare_output(options.output, options.overwrite)
     except FileExistsError as error:

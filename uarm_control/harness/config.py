@@ -60,13 +60,48 @@ def node_parameters(node: str, directory: Path | None = None, file: str | None =
         raise ValueError(f"{path} has no {node}: ros__parameters section") from None
 
 
+#: ``--rig`` names: the shipped params file of each (``ideal``: the default file with ``ideal: true``).
+RIG_FILES = {"default": "plant.yaml", "calibrated": "plant_calibrated.yaml"}
+RIGS = ("default", "ideal", "calibrated")
+#: The rig a study runs on unless told otherwise: fitted to the seed's measured tables.
+DEFAULT_RIG = "calibrated"
+
+
+def rig_plant_parameters(rig: str = "default", directory: Path | None = None) -> dict[str, Any]:
+    """The plant parameters of ``rig``: ``default``, ``ideal``, ``calibrated`` or a params file path.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``rig`` is neither a name nor an existing file.
+    """
+    if rig == "ideal":
+        return {**node_parameters(PLANT_NODE, directory), "ideal": True}
+    if rig in RIG_FILES:
+        return node_parameters(PLANT_NODE, directory, RIG_FILES[rig])
+    path = Path(rig)
+    if not path.is_file():
+        raise FileNotFoundError(f"rig {rig!r} is not one of {', '.join(RIGS)} nor a params file")
+    return node_parameters(PLANT_NODE, path.parent, path.name)
+
+
+def rig_params_arguments(rig: str = "default", directory: Path | None = None) -> list[str]:
+    """The ``plant_sim`` ROS arguments of ``rig`` (a node process: params file, and ``ideal``)."""
+    if rig == "ideal":
+        return ["--params-file", str((directory or config_dir()) / RIG_FILES["default"]), "-p", "ideal:=true"]
+    if rig in RIG_FILES:
+        return ["--params-file", str((directory or config_dir()) / RIG_FILES[rig])]
+    rig_plant_parameters(rig, directory)  # the same checks
+    return ["--params-file", str(Path(rig).resolve())]
+
+
 def experiment_parameters(law: str, profile: str, design_file: str = "", directory: Path | None = None,
-                          ) -> ExperimentParameters:
+                          rig: str = "default") -> ExperimentParameters:
     """The parameters of one seed-000 run: the params files of ``directory`` (default: the shipped
-    ones) with ``law``, ``profile`` and ``design_file`` (not used by ``ct``, which then takes
-    Table 2's gains)."""
+    ones), the plant of ``rig`` (:func:`rig_plant_parameters`), with ``law``, ``profile`` and
+    ``design_file`` (not used by ``ct``, which then takes Table 2's gains)."""
     return ExperimentParameters(
-        plant=node_parameters(PLANT_NODE, directory),
+        plant=rig_plant_parameters(rig, directory),
         controller={**node_parameters(CONTROLLER_NODE, directory), "law": law,
                     "design_file": "" if law == COMPUTED_TORQUE else str(design_file)},
         disturbance={**node_parameters(DISTURBANCE_NODE, directory), "profile": profile})

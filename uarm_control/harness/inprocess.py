@@ -77,11 +77,15 @@ def overrides(values: dict[str, Any]) -> list[Parameter]:
 
 
 def recorder_factory(bag: Path | str, *, storage: str = "sqlite3", controller: str = "",
-                     disturbance: str = "") -> Callable[[Context], Node]:
-    """An ``extra_nodes`` factory: a recorder writing every contract topic to ``bag``, labelled."""
+                     disturbance: str = "", design_file: str = "") -> Callable[[Context], Node]:
+    """An ``extra_nodes`` factory: a recorder writing every contract topic to ``bag``, labelled
+    (with ``design_file``, the run's design file in ``custom_data``, which ``calibrate --bags`` reads)."""
+    values = {"output": str(bag), "storage": storage, "controller": controller, "disturbance": disturbance}
+    if design_file:
+        values["metadata"] = [f"design_file={Path(design_file).resolve()}"]
+
     def make(context: Context) -> Node:
-        return RecorderNode(context=context, parameter_overrides=overrides(
-            {"output": str(bag), "storage": storage, "controller": controller, "disturbance": disturbance}))
+        return RecorderNode(context=context, parameter_overrides=overrides(values))
     return make
 
 

@@ -37,7 +37,7 @@ from ..contract import (
 )
 from ..network import localhost_only
 from ..nodes.common import LATCHED_QOS, LATEST_QOS, ns_from_stamp
-from .config import NODE_FILES, config_dir
+from .config import NODE_FILES, config_dir, rig_params_arguments
 
 __all__ = ["executable", "stop_process", "NodeProcesses", "run_in_processes"]
 
@@ -134,10 +134,11 @@ class _Monitor(Node):
 
 def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path, *, domain_id: int,
                      storage: str = "sqlite3", config: Path | None = None, timeout: float = 120.0,
-                     on_progress: Callable[[float], None] | None = None) -> dict:
+                     on_progress: Callable[[float], None] | None = None, rig: str = "default") -> dict:
     """Run one experiment in realtime with separate processes; returns a summary record.
 
-    ``config`` is the folder of the params files (default: the shipped ``config/``).
+    ``config`` is the folder of the params files (default: the shipped ``config/``); ``rig`` the
+    plant's (:func:`~uarm_control.harness.config.rig_params_arguments`).
     """
     config = Path(config) if config is not None else config_dir()
     logs = bag.parent / f"{bag.name}.logs"
@@ -167,7 +168,7 @@ def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path,
         nodes.start(EXECUTABLES[RECORDER_NODE], "-p", f"output:={bag}", "-p", f"storage:={storage}",
                     "-p", f"controller:={law}", "-p", f"disturbance:={profile}")
         wait("the recorder", lambda: RECORDER_NODE in monitor.get_node_names())
-        nodes.start(EXECUTABLES[PLANT_NODE], *params_file(PLANT_NODE), "-p", f"mode:={REALTIME}")
+        nodes.start(EXECUTABLES[PLANT_NODE], *rig_params_arguments(rig, config), "-p", f"mode:={REALTIME}")
         wait("the plant and the recorder's subscription",
              lambda: monitor.states > 10 and monitor.count_subscribers(JOINT_STATES) >= 2)
         nodes.start(EXECUTABLES[DISTURBANCE_NODE], *params_file(DISTURBANCE_NODE), "-p", f"profile:={profile}",

@@ -60,6 +60,8 @@ class StudyOptions:
     figures: bool = True
     jobs: int = 1
     command: str = "study"
+    rig: str = "default"
+    """The plant: ``default``, ``ideal``, ``calibrated`` or a params file (harness.config.rig_plant_parameters)."""
 
 
 @dataclass(frozen=True)
@@ -74,6 +76,7 @@ class StudyRun:
     realtime: bool
     config: str | None
     figures: bool
+    rig: str = "default"
 
     @property
     def label(self) -> str:
@@ -133,8 +136,9 @@ def run_design(out: Path, design_file: str | None, log: Callable[[str], None]) -
 
 def _run_lockstep(run: StudyRun, bag: Path, domain: int, progress: Callable[[float], None] | None) -> dict:
     config = Path(run.config) if run.config else None
-    spec = RunSpec(experiment_parameters(run.law, run.profile, run.design_file, config))
-    recorder = recorder_factory(bag, storage=run.storage, controller=run.law, disturbance=run.profile)
+    spec = RunSpec(experiment_parameters(run.law, run.profile, run.design_file, config, rig=run.rig))
+    recorder = recorder_factory(bag, storage=run.storage, controller=run.law, disturbance=run.profile,
+                                design_file="" if run.law == COMPUTED_TORQUE else run.design_file)
     outcome = run_experiment(spec, domain_id=domain, extra_nodes=[recorder], on_progress=progress, quiet=True)
     return {"mode": "lockstep, in process", "plant_time_s": outcome.plant_time, "steps": outcome.steps,
             "final_positions_deg": [round(math.degrees(x), 4) for x in outcome.final_positions]}
@@ -154,7 +158,7 @@ def run_one(run: StudyRun, domain: int | None = None,
     if run.realtime:
         outcome = run_in_processes(run.law, run.profile, run.design_file, bag, domain_id=domain,
                                    storage=run.storage, config=Path(run.config) if run.config else None,
-                                   on_progress=progress)
+                                   on_progress=progress, rig=run.rig)
     else:
         outcome = _run_lockstep(run, bag, domain, progress)
     record = {"law": run.law, "disturbance": run.profile, "bag": str(bag),
@@ -193,7 +197,7 @@ def run_all(options: StudyOptions, design: Callable[[], Path],
         law, profile = combos[index]
         return StudyRun(law, profile, str(design_file), str(options.output / "bags" / f"{law}_{profile}"),
                         options.storage, options.realtime, str(options.config) if options.config else None,
-                        options.figures)
+                        options.figures, options.rig)
 
     def done(index: int, result: tuple[dict[str, Any], RunScore]) -> None:
         results[index] = result
@@ -251,6 +255,7 @@ def run_study(options: StudyOptions, log: Callable[[str], None],
     results = {
         "study": {"command": options.command,
                   "mode": "realtime, separate processes" if options.realtime else "lockstep, in process",
+                  "rig": options.rig,
                   "laws": list(options.laws), "disturbances": list(options.disturbances), "storage": options.storage,
                   "wall_time_s": round(total, 3), "design_time_s": round(design_time, 3),
                   "runs_time_s": round(runs_time, 3), "scoring_time_s": round(scoring_time, 3), "jobs": options.jobs,
@@ -261,7 +266,7 @@ def run_study(options: StudyOptions, log: Callable[[str], None],
         "scores": [s.record() for s in scores],
     }
     atomic_write_text(out / MARKER, json.dumps(results, indent=2) + "\n")
-    report = ["# Comparative study (seed 000)", "", summary, "", t5_text, "", tables]
+    report = ["# Comparative study (seed 000)", "", f"Rig: {options.rig}.", "", summary, "", t5_text, "", tables]
     if figures:
         report += ["", "## Figures", ""] + [f"![{f.stem}](figures/{f.name})" for f in figures]
     atomic_write_text(out / "report.md", "\n".join(report) + "\n")

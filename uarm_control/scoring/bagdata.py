@@ -17,7 +17,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from ..contract import ARRAY_STAMP_PREFIX, RESET_SERVICE, parse_prefixed_int
 from ..recording.metadata import read_custom_data
-from ..recording.topics import CLOCK, DISTURBANCE, JOINT_STATES, PHASE, REFERENCE
+from ..recording.topics import CLOCK, COMMANDS, DISTURBANCE, JOINT_STATES, PHASE, REFERENCE
 from ..recording.writer import STATE_KEY
 
 
@@ -66,7 +66,9 @@ class RunData:
     """``/clock`` messages in the bag: a lockstep plant publishes them, a realtime one does not."""
     disturbance_torque: np.ndarray | None = None
     """The ``/uarm/disturbance`` answer (N·m per joint) for each sample's stamp, NaN where none
-    was recorded, shape ``(N, n)``; ``None`` when the bag has no disturbance messages."""
+    was recorded, shape ``(N, n)``; ``None`` when the bag has no stamped disturbance messages."""
+    command: np.ndarray | None = None
+    """The ``/effort_controller/commands`` answer (N·m per joint) to each sample's state, likewise."""
 
     @property
     def lockstep(self) -> bool:
@@ -161,8 +163,8 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:  # ~80 li
                            f"{' and plot' if need_phase else ''}); recorded topics: "
                            f"{sorted({c.topic for c in reader.connections if c.msgcount})}")
         # phases (they mark the experiment window) and disturbances are read whenever the bag has them
-        wanted = [c for c in reader.connections if c.topic in needed or c.topic in (PHASE.name, DISTURBANCE.name)]
-        disturbances: dict[int, np.ndarray] = {}
+        answers = {DISTURBANCE.name: {}, COMMANDS.name: {}}  # stamped arrays: state stamp -> values
+        wanted = [c for c in reader.connections if c.topic in needed or c.topic == PHASE.name or c.topic in answers]
         states: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         references: dict[int, tuple[list[str], np.ndarray]] = {}
         phases: list[tuple[int, int]] = []
@@ -197,11 +199,11 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:  # ~80 li
                 if previous_ref is not ref and (previous_ref[0] != ref[0] or
                                                 not np.array_equal(previous_ref[1], ref[1])):
                     raise BagError(f"{name}: two different {REFERENCE.name} with stamp {stamp} ns")
-            elif connection.topic == DISTURBANCE.name:
+            elif connection.topic in answers:
                 dims = msg.layout.dim  # type: ignore[attr-defined]
                 stamp = parse_prefixed_int(dims[0].label, ARRAY_STAMP_PREFIX) if dims else None
                 if stamp is not None:  # a sample without a stamp label answers no particular state
-                    disturbances[stamp] = np.asarray(msg.data, dtype=float)  # type: ignore[attr-defined]
+                    answers[connection.topic][stamp] = np.asarray(msg.data, dtype=float)  # type: ignore[attr-defined]
             else:
                 phases.append((timestamp, int(msg.data)))  # type: ignore[attr-defined]
     finally:
@@ -210,16 +212,19 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:  # ~80 li
     if custom.get("time_base") == "receive":
         phases = receive_to_plant_time(phases, arrivals)
     run = _on_grid(name, joint_names, states, references, phases, custom)
-    return replace(run, clock_messages=clock_messages, disturbance_torque=_disturbance_on_grid(run, disturbances))
+    return replace(run, clock_messages=clock_messages,
+                   disturbance_torque=_answers_on_grid(run, answers[DISTURBANCE.name]),
+                   command=_answers_on_grid(run, answers[COMMANDS.name]))
 
 
-def _disturbance_on_grid(run: RunData, disturbances: dict[int, np.ndarray]) -> np.ndarray | None:
-    if not disturbances:
+def _answers_on_grid(run: RunData, answers: dict[int, np.ndarray]) -> np.ndarray | None:
+    """Stamped answers (state stamp → one value per joint) on the sample grid, NaN elsewhere."""
+    if not answers:
         return None
     grid = np.full_like(run.position, np.nan)
     index = {int(s): k for k, s in enumerate(run.stamps_ns)}
     n = len(run.joint_names)
-    for stamp, values in disturbances.items():
+    for stamp, values in answers.items():
         k = index.get(stamp)
         if k is not None and values.shape == (n,):
             grid[k] = values
@@ -307,4 +312,5 @@ def experiment_window(run: RunData) -> RunData:
     return replace(run, stamps_ns=run.stamps_ns[window], position=run.position[window],
                    effort=run.effort[window], reference=run.reference[window], phases=phases,
                    velocity=None if run.velocity is None else run.velocity[window],
-                   disturbance_torque=None if run.disturbance_torque is None else run.disturbance_torque[window])
+                   disturbance_torque=None if run.disturbance_torque is None else run.disturbance_torque[window],
+                   command=None if run.command is None else run.command[window])

@@ -88,10 +88,16 @@ class RunScore:
     missing_periods: int
     complete: bool
 
+    @property
+    def L2_sq_deg(self) -> float:
+        """The mean square error (1/T_f) ∫ ‖e‖² dt in deg² (= L2_deg²): the reading of the seed's
+        column heading [°]² (docs/assumptions.md)."""
+        return self.L2_deg ** 2
+
     def record(self) -> dict[str, object]:
-        """``{bag, controller, disturbance, E_tau, L2_deg, T_f}`` (``score --json``)."""
+        """``{bag, controller, disturbance, E_tau, L2_deg, L2_sq_deg, T_f}`` (``score --json``)."""
         return {"bag": self.bag, "controller": self.controller, "disturbance": self.disturbance,
-                "E_tau": self.E_tau, "L2_deg": self.L2_deg, "T_f": self.T_f}
+                "E_tau": self.E_tau, "L2_deg": self.L2_deg, "L2_sq_deg": self.L2_sq_deg, "T_f": self.T_f}
 
 
 def missing_periods(stamps_ns: np.ndarray) -> int:

@@ -89,13 +89,13 @@ def records(scores: Sequence[RunScore]) -> list[dict[str, object]]:
 
 
 def write_json(path: Path | str, scores: Sequence[RunScore]) -> None:
-    """``[{bag, controller, disturbance, E_tau, L2_deg, T_f}, ...]`` to ``path`` (atomically)."""
+    """``[{bag, controller, disturbance, E_tau, L2_deg, L2_sq_deg, T_f}, ...]`` to ``path`` (atomically)."""
     atomic_write_text(path, json.dumps(records(scores), indent=2) + "\n")
 
 
 def write_csv(path: Path | str, scores: Sequence[RunScore], *, paper: bool = False) -> None:
     """The records as CSV (plus ``paper_E_tau``, ``paper_L2_deg`` with ``paper``), atomically."""
-    fields = ["bag", "controller", "disturbance", "E_tau", "L2_deg", "T_f"]
+    fields = ["bag", "controller", "disturbance", "E_tau", "L2_deg", "L2_sq_deg", "T_f"]
     if paper:
         fields += ["paper_E_tau", "paper_L2_deg"]
     buffer = io.StringIO()

@@ -1,0 +1,108 @@
+"""``calibrate`` (issue 10): the search space, the objectives against independent facts, and the
+recovery of hidden rig parameters from bags recorded through the nodes."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from uarm_control.calibration.objective import noise_statistic, run_indexes
+from uarm_control.calibration.space import parse_fit
+from uarm_control.cli.calibrate import main as calibrate
+from uarm_control.experiment import ExperimentParameters, run_without_ros
+from uarm_control.harness.config import experiment_parameters, rig_plant_parameters
+from uarm_control.harness.inprocess import RunSpec, recorder_factory, run_experiment
+from uarm_control.scoring import load_run, score_run
+
+BASE = ExperimentParameters(plant=rig_plant_parameters("default")).complete()[0]
+#: The rig the bags are recorded on, unknown to the calibration (its noise seed too).
+HIDDEN = {"friction_coulomb": [0.03, 0.03, 0.03], "command_delay": 3, "encoder_noise": 1.0e-4, "noise_seed": 12345}
+
+
+def test_fit_entries_name_parameters_and_joints():
+    fit = parse_fit("friction_coulomb[0,2],friction_coulomb[1],encoder_noise,command_delay", BASE)
+    assert [p.label for p in fit] == ["friction_coulomb[0,2]", "friction_coulomb[1]", "encoder_noise", "command_delay"]
+    plant = dict(BASE)
+    fit[0].apply(plant, 0.05)
+    assert plant["friction_coulomb"] == [0.05, BASE["friction_coulomb"][1], 0.05]
+    assert fit[3].from_unit(2.6) == 3.0 and fit[2].from_unit(fit[2].to_unit(2e-4)) == pytest.approx(2e-4)
+    for bad, words in (("gravity", "cannot fit"), ("friction_coulomb[5]", "out of range"),
+                       ("encoder_noise[0]", "not per joint"), ("friction_coulomb,friction_coulomb[1]", "twice"),
+                       ("", "names no parameter")):
+        with pytest.raises(ValueError, match=words):
+            parse_fit(bad, BASE)
+
+
+def test_the_noise_statistic_of_white_noise_is_sigma_root_six():
+    rng = np.random.default_rng(1)
+    x = 2e-4 * rng.standard_normal((200000, 1))
+    # second differences of white noise: variance 6 σ²; trimming the top 1 % keeps ≈ 0.94 of it
+    assert noise_statistic(x)[0] == pytest.approx(2e-4 * math.sqrt(6) * 0.94, rel=0.03)
+
+
+def test_a_rerun_scores_as_its_bag_does(tmp_path, domain_id):
+    """The calibration's indexes of a ROS-free run equal the scores of the same run recorded by the nodes."""
+    params = experiment_parameters("ct", "td1")
+    bag = tmp_path / "ct_td1"
+    run_experiment(RunSpec(params), domain_id=domain_id, extra_nodes=[recorder_factory(bag, controller="ct",
+                                                                                       disturbance="td1")], quiet=True)
+    score = score_run(load_run(bag))
+    e_tau, l2 = run_indexes(run_without_ros(params))
+    assert e_tau == score.E_tau and l2 == score.L2_deg
+
+
+@pytest.fixture(scope="module")
+def hidden_bags(tmp_path_factory):
+    from uarm_control.harness.domain import private_domain
+    folder = tmp_path_factory.mktemp("hidden")
+    bags = []
+    with private_domain() as domain:
+        for profile in ("none", "td1"):
+            params = experiment_parameters("ct", profile)
+            params = ExperimentParameters({**params.plant, **HIDDEN}, params.controller, params.disturbance)
+            bag = folder / f"ct_{profile}"
+            run_experiment(RunSpec(params), domain_id=domain, quiet=True,
+                           extra_nodes=[recorder_factory(bag, controller="ct", disturbance=profile)])
+            bags.append(str(bag))
+    return bags
+
+
+def test_calibrate_bags_recovers_hidden_friction_delay_and_noise(hidden_bags, tmp_path):
+    out, report_path = tmp_path / "rig.yaml", tmp_path / "report.json"
+    assert calibrate(["--bags", *hidden_bags, "--fit", "friction_coulomb,command_delay,encoder_noise",
+                      "--output", str(out), "--json", str(report_path), "--max-evaluations", "60",
+                      "--refine-evaluations", "40", "--no-progress", "--workers", "2"]) == 0
+    fitted = yaml.safe_load(out.read_text())["uarm_plant"]["ros__parameters"]
+    report = json.loads(report_path.read_text())
+    assert fitted["friction_coulomb"][0] == pytest.approx(HIDDEN["friction_coulomb"][0], rel=0.10), report
+    assert fitted["command_delay"] == HIDDEN["command_delay"], report
+    assert fitted["encoder_noise"] == pytest.approx(HIDDEN["encoder_noise"], rel=0.25), report
+    assert report["loss"] <= report["start_loss"]
+    assert set(report["parameters"]) == {"friction_coulomb[0,1,2]", "command_delay", "encoder_noise"}
+    assert [b["delay"] for b in report["parameters"]["command_delay"]["per_bag"]] == [3, 3]
+    # the fitted file is a plant params file: the rig it describes runs
+    run = run_without_ros(ExperimentParameters(plant=fitted))
+    assert np.all(np.isfinite(run.position))
+
+
+def test_bad_calibrate_input_is_one_clear_line(tmp_path, capsys):
+    assert calibrate(["--bags", str(tmp_path), "--fit", "friction_coulomb", "--output", str(tmp_path / "r.yaml")]) == 2
+    assert "calibrate:" in capsys.readouterr().err and not (tmp_path / "r.yaml").exists()
+    assert calibrate(["--tables", "seed000", "--fit", "gravity", "--output", str(tmp_path / "r.yaml"),
+                      "--design-file", str(tmp_path / "none.json")]) == 2
+
+
+@pytest.mark.parametrize("delay", [0, 2, 7])
+def test_the_delay_measured_from_commands_and_efforts_is_the_rigs(tmp_path, domain_id, delay):
+    from uarm_control.calibration.delay import estimate_command_delay
+    params = experiment_parameters("ct", "td1")
+    params = ExperimentParameters({**params.plant, "command_delay": delay, "encoder_noise": 1e-4},
+                                  params.controller, params.disturbance)
+    bag = tmp_path / "bag"
+    run_experiment(RunSpec(params), domain_id=domain_id, quiet=True,
+                   extra_nodes=[recorder_factory(bag, controller="ct", disturbance="td1")])
+    d, corr = estimate_command_delay(load_run(bag))
+    assert d == delay and corr > 0.99

@@ -1,0 +1,167 @@
+"""The optimizer: scipy's differential evolution over the fitted parameters, in parallel workers.
+
+Why differential evolution (Storn & Price 1997, ``scipy.optimize.differential_evolution``): the
+loss of a stick–slip rig is piecewise and noisy in its parameters (a joint sticks or does not, a
+delay is a whole number of periods), which rules out gradient methods; DE is global, needs no
+gradient, takes integer variables (``integrality``), evaluates a whole generation at once (one
+candidate per worker process) and is reproducible from its seed. It ships with scipy, which the
+package needs anyway (optuna's TPE or nevergrad would add a dependency for no measured gain at
+the budgets here: a few hundred evaluations). The base rig's values seed the first generation.
+DE's last steps are slow, so its best point is then refined by a compass search (Kolda, Lewis &
+Torczon 2003): the ± step along every coordinate is evaluated at once (in the workers), the best
+improvement is taken, and the steps halve when none improves; integer coordinates move by ±1.
+"""
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+from .objective import candidate_plant
+from .space import FitParameter
+
+__all__ = ["FitOptions", "FitResult", "fit_rig", "Progress"]
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """The optimizer's budget and parallelism."""
+
+    workers: int = 0
+    """Worker processes (0: one per CPU core)."""
+    max_evaluations: int = 120
+    """Differential evolution's budget (the refinement adds at most :attr:`refine_evaluations`)."""
+    time_limit_s: float = 540.0
+    """Stop after the generation (or refinement round) that passes this wall time."""
+    seed: int = 0
+    refine_evaluations: int = 40
+    """Budget of the compass-search refinement around DE's best (0: none)."""
+
+
+@dataclass
+class FitResult:
+    parameters: dict[str, dict[str, Any]]
+    """Per fitted label: ``{fitted, start, bounds}``."""
+    plant: dict[str, Any]
+    loss: float
+    start_loss: float
+    evaluations: int
+    generations: int
+    wall_s: float
+    stopped_by: str
+
+
+class Progress:
+    """A one-line progress bar on stderr (a line per generation when stderr is not a terminal)."""
+
+    def __init__(self, total: int, enabled: bool = True) -> None:
+        self.total, self.done, self.enabled, self.best = total, 0, enabled, math.inf
+        self.t0 = time.perf_counter()
+
+    def update(self, count: int, losses: Sequence[float]) -> None:
+        self.done += count
+        self.best = min([self.best, *losses])
+        if not self.enabled:
+            return
+        share = min(1.0, self.done / max(1, self.total))
+        text = (f"[{'#' * int(30 * share)}{'.' * (30 - int(30 * share))}] {self.done}/{self.total} evaluations, "
+                f"best loss {self.best:.4g}, {time.perf_counter() - self.t0:.0f} s")
+        end = "\r" if sys.stderr.isatty() else "\n"
+        sys.stderr.write(text + end)
+        sys.stderr.flush()
+
+
+def _population(dims: int, workers: int) -> int:
+    """Members per generation: at least 4 per dimension and a whole number of rounds of workers."""
+    size = max(8, 4 * dims)
+    return int(math.ceil(size / workers) * workers)
+
+
+def fit_rig(objective: Callable[[Sequence[float]], float], fit: Sequence[FitParameter],
+            base_plant: Mapping[str, Any], options: FitOptions = FitOptions(),
+            progress: bool = True) -> FitResult:
+    """Minimize ``objective`` over ``fit``'s coordinates; returns the fitted rig and the figures."""
+    workers = options.workers or os.cpu_count() or 1
+    dims = len(fit)
+    members = _population(dims, workers)
+    generations = max(0, options.max_evaluations // members - 1)
+    start = np.array([p.to_unit(p.current(base_plant)) for p in fit])
+    bounds = [p.unit_bounds for p in fit]
+    integrality = np.array([p.scale == "integer" for p in fit])
+    bar = Progress(members * (generations + 1) + options.refine_evaluations, enabled=progress)
+    t0 = time.perf_counter()
+    state = {"generations": 0, "stopped_by": "evaluation budget"}
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # workers: no BLAS oversubscription on few cores
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        def mapper(function, candidates):
+            losses = list(pool.map(function, list(candidates)))
+            bar.update(len(losses), losses)
+            return losses
+
+        start_loss = float(pool.submit(objective, start).result())
+
+        def callback(intermediate_result) -> bool:
+            state["generations"] += 1
+            if time.perf_counter() - t0 > options.time_limit_s:
+                state["stopped_by"] = f"time limit {options.time_limit_s:g} s"
+                return True
+            return False
+
+        result = differential_evolution(objective, bounds, x0=start, integrality=integrality, workers=mapper,
+                                        updating="deferred", popsize=max(1, members // max(1, dims)),
+                                        maxiter=generations, seed=options.seed, polish=False, tol=0.0,
+                                        init="latinhypercube", callback=callback)
+        best_x, best_loss = (np.array(result.x), float(result.fun)) if result.fun <= start_loss else (start, start_loss)
+        evaluations = int(result.nfev) + 1
+        if options.refine_evaluations and state["stopped_by"] == "evaluation budget":
+            best_x, best_loss, used = _compass(objective, best_x, best_loss, fit, mapper, options.refine_evaluations,
+                                               lambda: time.perf_counter() - t0 > options.time_limit_s)
+            evaluations += used
+    if progress:
+        sys.stderr.write("\n")
+    plant = candidate_plant(base_plant, fit, best_x)
+    parameters = {p.label: {"fitted": p.from_unit(float(x)), "start": p.current(base_plant),
+                            "bounds": [p.lower, p.upper], "scale": p.scale} for p, x in zip(fit, best_x)}
+    return FitResult(parameters, plant, best_loss, start_loss, evaluations, state["generations"],
+                     time.perf_counter() - t0, state["stopped_by"])
+
+
+def _compass(objective, x: np.ndarray, loss: float, fit: Sequence[FitParameter], mapper, budget: int,
+             out_of_time: Callable[[], bool]) -> tuple[np.ndarray, float, int]:
+    """Compass search from ``x`` (see the module docstring); returns ``(x, loss, evaluations)``."""
+    lower = np.array([p.unit_bounds[0] for p in fit])
+    upper = np.array([p.unit_bounds[1] for p in fit])
+    integer = np.array([p.scale == "integer" for p in fit])
+    step = np.where(integer, 1.0, (upper - lower) / 16.0)
+    used = 0
+    while used < budget and not out_of_time():
+        trials = []
+        for i in range(len(fit)):
+            if step[i] <= 0.0:
+                continue
+            for sign in (1.0, -1.0):
+                y = x.copy()
+                y[i] = min(max(y[i] + sign * step[i], lower[i]), upper[i])
+                if y[i] != x[i]:
+                    trials.append(y)
+        if not trials:
+            break
+        trials = trials[:budget - used]
+        losses = mapper(objective, trials)
+        used += len(trials)
+        k = int(np.argmin(losses))
+        if losses[k] < loss:
+            x, loss = trials[k], float(losses[k])
+        else:
+            step = np.where(integer, 0.0, step / 2.0)   # integers: ±1 found nothing better
+            if np.all(step[~integer] < 1e-3) if (~integer).any() else True:
+                break
+    return x, loss, used

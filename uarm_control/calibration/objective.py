@@ -1,0 +1,188 @@
+"""The misfit of a candidate rig: rerun each target's experiment without ROS and compare.
+
+Two kinds of target:
+
+- **the seed's Tables 6–8** (:class:`TableObjective`): per cell (law, disturbance) E_τ and L2 of the
+  rerun against the printed value; the loss is the mean of ``ln(ours / seed)²`` over the cells and
+  both indexes (scale-free, so a factor 2 too high weighs as a factor 2 too low);
+- **recorded runs** (:class:`BagObjective`): each bag's law, disturbance and design rerun on the
+  candidate; the loss adds per bag the relative RMS misfit of the joint positions and of the
+  efforts over time (both through a 25-ms moving average), and ``ln(σ_ours / σ_bag)²`` of the encoder-noise statistic (the robust
+  RMS of the positions' second differences per joint: a noise realization cannot be
+  matched sample by sample, its level can).
+
+A candidate whose run fails (a parameter that makes no rig, an emergency stop) gets
+:data:`FAILED_LOSS`. Objectives are picklable callables of the optimizer's coordinates.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..experiment import ExperimentParameters, ExperimentRun, run_without_ros
+from ..scoring.metrics import rms_error_deg, total_torque
+from .space import FitParameter
+
+__all__ = ["FAILED_LOSS", "RunCase", "run_indexes", "noise_statistic", "TableObjective", "BagTarget",
+           "BagObjective", "candidate_plant"]
+
+#: The loss of a candidate whose run fails.
+FAILED_LOSS = 1.0e3
+#: L2 readings: the seed's printed L2 compared with our RMS (°) or with our mean square (°²).
+L2_READINGS = ("deg2", "deg")
+
+
+@dataclass(frozen=True)
+class RunCase:
+    """One experiment to rerun: its label and the controller / disturbance node parameters."""
+
+    law: str
+    disturbance: str
+    controller: dict[str, Any]
+    disturbance_parameters: dict[str, Any]
+
+    def run(self, plant: Mapping[str, Any]) -> ExperimentRun:
+        return run_without_ros(ExperimentParameters(plant=dict(plant), controller=dict(self.controller),
+                                                    disturbance=dict(self.disturbance_parameters)))
+
+
+def run_indexes(run: ExperimentRun) -> tuple[float, float]:
+    """``(E_τ, L2_deg)`` of a ROS-free run, with the quadrature the bags are scored with."""
+    stamps = np.rint(run.time * 1e9).astype(np.int64)
+    return total_torque(stamps, run.effort), rms_error_deg(stamps, run.position, run.reference)
+
+
+def noise_statistic(position: np.ndarray) -> np.ndarray:
+    """Per joint: the RMS of the readings' second differences without their largest 1 % (rad) —
+    it sees the sensor (noise, quantum: σ√6 for white noise) and not the motion (q̈ T² ≈ 10⁻⁵ rad),
+    and the trimming keeps stick–slip jerks out. (A median would be stuck on whole encoder counts.)"""
+    d2 = np.abs(np.diff(np.asarray(position, float), n=2, axis=0))
+    cut = np.quantile(d2, 0.99, axis=0)
+    kept = np.where(d2 <= cut, d2, 0.0)
+    counts = np.maximum((d2 <= cut).sum(axis=0), 1)
+    return np.sqrt((kept ** 2).sum(axis=0) / counts)
+
+
+#: Samples of the moving average the time series are compared through (25 ms at 1 kHz): the
+#: response to a noise realization (which no rerun can match) averages out, friction and delay
+#: (10–100 ms effects) do not.
+SMOOTHING_SAMPLES = 25
+
+
+def smoothed(series: np.ndarray, window: int = SMOOTHING_SAMPLES) -> np.ndarray:
+    """Centred moving average along time (the ends averaged over what exists)."""
+    x = np.asarray(series, float)
+    kernel = np.ones(window) / window
+    pad = window // 2
+    padded = np.pad(x, ((pad, window - 1 - pad), (0, 0)), mode="edge")
+    return np.stack([np.convolve(padded[:, j], kernel, mode="valid") for j in range(x.shape[1])], axis=1)
+
+
+def candidate_plant(base: Mapping[str, Any], fit: Sequence[FitParameter], x: Sequence[float]) -> dict[str, Any]:
+    """``base`` with the fitted parameters set from the optimizer's coordinates ``x``."""
+    plant = {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in base.items()}
+    for parameter, coordinate in zip(fit, x):
+        parameter.apply(plant, parameter.from_unit(float(coordinate)))
+    return plant
+
+
+@dataclass
+class TableObjective:
+    """Misfit to printed (E_τ, L2) cells."""
+
+    base_plant: dict[str, Any]
+    fit: list[FitParameter]
+    cases: list[RunCase]
+    targets: dict[tuple[str, str], tuple[float, float]]
+    l2_reading: str = "deg2"
+
+    def __post_init__(self) -> None:
+        if self.l2_reading not in L2_READINGS:
+            raise ValueError(f"l2 reading must be one of {L2_READINGS}, got {self.l2_reading!r}")
+
+    def cells(self, plant: Mapping[str, Any], cases: Sequence[RunCase] | None = None) -> list[dict[str, Any]]:
+        """``[{law, disturbance, metric, target, ours, ratio}]`` of ``cases`` (default: the fitted ones)."""
+        out = []
+        for case in self.cases if cases is None else cases:
+            e_tau, l2 = run_indexes(case.run(plant))
+            target_e, target_l2 = self.targets[(case.law, case.disturbance)]
+            ours_l2 = l2 * l2 if self.l2_reading == "deg2" else l2
+            for metric, target, ours in (("E_tau", target_e, e_tau), ("L2", target_l2, ours_l2)):
+                out.append({"law": case.law, "disturbance": case.disturbance, "metric": metric,
+                            "target": target, "ours": ours, "ratio": ours / target})
+        return out
+
+    def __call__(self, x: Sequence[float]) -> float:
+        try:
+            cells = self.cells(candidate_plant(self.base_plant, self.fit, x))
+        except (ValueError, ArithmeticError, RuntimeError):
+            return FAILED_LOSS
+        return mean_log_ratio_squared(cells)
+
+
+def mean_log_ratio_squared(cells: Sequence[Mapping[str, Any]]) -> float:
+    """mean of ``ln(ours / target)²`` (FAILED_LOSS if a value is not positive and finite)."""
+    terms = []
+    for cell in cells:
+        ratio = cell["ratio"]
+        if not (ratio > 0.0 and math.isfinite(ratio)):
+            return FAILED_LOSS
+        terms.append(math.log(ratio) ** 2)
+    return float(np.mean(terms))
+
+
+@dataclass
+class BagTarget:
+    """One recorded run as a target."""
+
+    bag: str
+    case: RunCase
+    position: np.ndarray
+    effort: np.ndarray
+    window: int = SMOOTHING_SAMPLES
+    """Samples of the moving average the series are compared through."""
+    noise: np.ndarray = field(init=False)
+    smoothed_position: np.ndarray = field(init=False)
+    smoothed_effort: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.noise = noise_statistic(self.position)
+        self.smoothed_position = smoothed(self.position, self.window)
+        self.smoothed_effort = smoothed(self.effort, self.window)
+
+
+@dataclass
+class BagObjective:
+    """Misfit to recorded runs (see the module docstring)."""
+
+    base_plant: dict[str, Any]
+    fit: list[FitParameter]
+    targets: list[BagTarget]
+
+    def terms(self, plant: Mapping[str, Any]) -> list[dict[str, float]]:
+        """Per bag ``{bag, position, effort, noise}``: the three parts of its loss."""
+        out = []
+        for target in self.targets:
+            run = target.case.run(plant)
+            m = min(len(run.position), len(target.position))
+            q_rec, tau_rec = target.smoothed_position[:m], target.smoothed_effort[:m]
+            q_scale = max(float(np.sqrt(np.mean((q_rec - q_rec[0]) ** 2))), 1e-3)
+            tau_scale = max(float(np.sqrt(np.mean(tau_rec ** 2))), 1e-3)
+            position = float(np.sqrt(np.mean((smoothed(run.position[:m], target.window) - q_rec) ** 2))) / q_scale
+            effort = float(np.sqrt(np.mean((smoothed(run.effort[:m], target.window) - tau_rec) ** 2))) / tau_scale
+            ours = noise_statistic(run.position[:m])
+            both = (ours > 0) & (target.noise > 0)
+            noise = float(np.mean(np.log(ours[both] / target.noise[both]) ** 2)) if both.any() else 0.0
+            out.append({"bag": target.bag, "position": position, "effort": effort, "noise": noise})
+        return out
+
+    def __call__(self, x: Sequence[float]) -> float:
+        try:
+            terms = self.terms(candidate_plant(self.base_plant, self.fit, x))
+        except (ValueError, ArithmeticError, RuntimeError):
+            return FAILED_LOSS
+        loss = sum(t["position"] ** 2 + t["effort"] ** 2 + t["noise"] for t in terms)
+        return float(loss) if math.isfinite(loss) else FAILED_LOSS

@@ -1,0 +1,66 @@
+"""The targets of a calibration: the seed's Tables 6–8 or recorded bags, each as runs to redo."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from .. import seed000
+from ..contract import COMPUTED_TORQUE, CONTROLLER_NODE, DISTURBANCE_NODE
+from ..harness.config import experiment_parameters, node_parameters
+from ..recording.metadata import read_custom_data
+from ..scoring import load_run
+from ..scoring.bagdata import BagError, experiment_window
+from .objective import BagTarget, RunCase
+
+__all__ = ["TABLE_LAWS", "FIT_PROFILES", "HELD_OUT_PROFILES", "DESIGN_FILE_KEY", "table_cases", "bag_target"]
+
+#: The seed's rows (no computed-torque row), the tables fitted (6 and 7) and the one held out (8).
+TABLE_LAWS = ("h2", "hinf", "h2hinf", "mu")
+FIT_PROFILES = ("none", "td1")
+HELD_OUT_PROFILES = ("td2",)
+#: The bag's custom_data key naming the design file the run used (the study writes it).
+DESIGN_FILE_KEY = "design_file"
+
+
+def _case(law: str, profile: str, design_file: str, config: Path | None) -> RunCase:
+    parameters = experiment_parameters(law, profile, design_file, config)
+    return RunCase(law, profile, dict(parameters.controller), dict(parameters.disturbance))
+
+
+def table_cases(design_file: str, config: Path | None = None) -> tuple[list[RunCase], list[RunCase]]:
+    """The runs behind the fitted cells (Tables 6–7) and the held-out ones (Table 8)."""
+    fit = [_case(law, profile, design_file, config) for profile in FIT_PROFILES for law in TABLE_LAWS]
+    held = [_case(law, profile, design_file, config) for profile in HELD_OUT_PROFILES for law in TABLE_LAWS]
+    return fit, held
+
+
+def table_targets() -> dict[tuple[str, str], tuple[float, float]]:
+    """The printed (E_τ, L2) per (law, profile)."""
+    return dict(seed000.TABLES_6_8)
+
+
+def bag_target(bag: Path | str, design_file: str | None = None, config: Path | None = None) -> BagTarget:
+    """A recorded run as a target: its law and disturbance from the bag's labels, its design file
+    from ``design_file`` or the bag's ``custom_data``, the node parameters from the params files.
+
+    Raises
+    ------
+    BagError
+        The bag cannot be read, is not labelled with its law and disturbance, or names no design
+        file where its law needs one.
+    """
+    custom: dict[str, Any] = read_custom_data(bag)
+    law, profile = custom.get("controller"), custom.get("disturbance")
+    if not law or not profile:
+        raise BagError(f"{bag}: custom_data must name its controller and disturbance (recorder parameters "
+                       f"controller:=, disturbance:=); it has {custom}")
+    design = design_file or custom.get(DESIGN_FILE_KEY, "")
+    if law != COMPUTED_TORQUE and not design:
+        raise BagError(f"{bag}: law {law} needs its design file: pass --design-file (the bag names none)")
+    if design and not Path(design).is_file():
+        raise BagError(f"{bag}: design file {design} does not exist")
+    run = experiment_window(load_run(bag))
+    parameters = experiment_parameters(law, profile, design, config)
+    controller = {**node_parameters(CONTROLLER_NODE, config), **parameters.controller}
+    disturbance = {**node_parameters(DISTURBANCE_NODE, config), **parameters.disturbance}
+    return BagTarget(str(bag), RunCase(law, profile, controller, disturbance), run.position, run.effort)
