@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..contract import COMMANDS
 from ..scoring.bagdata import BagError, RunData
 
 __all__ = ["estimate_command_delay"]
@@ -27,7 +28,7 @@ def estimate_command_delay(run: RunData, max_delay: int = 20) -> tuple[int, floa
         The bag has no stamped commands, or no joint's command varies.
     """
     if run.command is None:
-        raise BagError(f"{run.bag}: no stamped {'/effort_controller/commands'} to measure the delay from")
+        raise BagError(f"{run.bag}: no stamped {COMMANDS} to measure the delay from")
     command, effort = run.command, run.effort
     varying = [j for j in range(command.shape[1])
                if np.nanstd(command[:, j]) > 1e-9 and np.nanstd(effort[:, j]) > 1e-9]

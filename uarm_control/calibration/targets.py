@@ -5,7 +5,13 @@ from pathlib import Path
 from typing import Any
 
 from .. import seed000
-from ..contract import COMPUTED_TORQUE, CONTROLLER_NODE, DISTURBANCE_NODE
+from ..contract import (
+    COMPUTED_TORQUE,
+    CONTROLLER_NODE,
+    DISTURBANCE_NODE,
+    ROBUST_LAWS,
+    SEED000_DISTURBANCE_PROFILES,
+)
 from ..harness.config import experiment_parameters, node_parameters
 from ..recording.metadata import read_custom_data
 from ..scoring import load_run
@@ -15,9 +21,9 @@ from .objective import BagTarget, RunCase
 __all__ = ["TABLE_LAWS", "FIT_PROFILES", "HELD_OUT_PROFILES", "DESIGN_FILE_KEY", "table_cases", "bag_target"]
 
 #: The seed's rows (no computed-torque row), the tables fitted (6 and 7) and the one held out (8).
-TABLE_LAWS = ("h2", "hinf", "h2hinf", "mu")
-FIT_PROFILES = ("none", "td1")
-HELD_OUT_PROFILES = ("td2",)
+TABLE_LAWS = ROBUST_LAWS
+FIT_PROFILES = SEED000_DISTURBANCE_PROFILES[:2]
+HELD_OUT_PROFILES = SEED000_DISTURBANCE_PROFILES[2:]
 #: The bag's custom_data key naming the design file the run used (the study writes it).
 DESIGN_FILE_KEY = "design_file"
 

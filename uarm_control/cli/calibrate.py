@@ -25,7 +25,8 @@ from ..calibration.fit import FitOptions, FitResult, fit_rig
 from ..calibration.objective import L2_READINGS, BagObjective, TableObjective, mean_log_ratio_squared
 from ..calibration.output import write_report, write_rig_file
 from ..calibration.space import parse_fit
-from ..calibration.targets import bag_target, table_cases, table_targets
+from ..calibration.targets import HELD_OUT_PROFILES, bag_target, table_cases, table_targets
+from ..contract import PLANT_NODE
 from ..experiment import ExperimentParameters
 from ..harness.config import RIGS, rig_plant_parameters
 from ..scoring import load_run
@@ -142,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
                       held_out_loss=mean_log_ratio_squared(held))
     report["wall_s"] = round(time.perf_counter() - t0, 3)
     fitted = ", ".join(f"{label} = {p['fitted']:.6g}" for label, p in result.parameters.items())
-    header = (f"uarm_plant fitted by calibrate ({report['target']}, loss {result.loss:.4g} from "
+    header = (f"{PLANT_NODE} fitted by calibrate ({report['target']}, loss {result.loss:.4g} from "
               f"{result.start_loss:.4g}, {result.evaluations} evaluations, {report['wall_s']:.0f} s):\n{fitted}\n"
               f"Use: plant_sim --ros-args --params-file {args.output.name}")
     write_rig_file(args.output, result.plant, header)
@@ -153,7 +154,8 @@ def main(argv: list[str] | None = None) -> int:
           + (f", {args.json}" if args.json else ""))
     if not args.bags:
         print(f"mean |ln(ours/seed)|: fitted cells {report['fit_mean_abs_log_ratio']:.3f}, "
-              f"held-out {seed000.DISTURBANCE_TABLES['td2'][0]} {report['held_out_mean_abs_log_ratio']:.3f}")
+              f"held-out {', '.join(seed000.DISTURBANCE_TABLES[p][0] for p in HELD_OUT_PROFILES)} "
+              f"{report['held_out_mean_abs_log_ratio']:.3f}")
     return 0
 
 
