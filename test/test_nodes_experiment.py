@@ -13,20 +13,35 @@ from rclpy.node import Node
 from ros_helpers import Harness
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt8
+from std_srvs.srv import SetBool
 
-from uarm_control.contract import APA_LAWS, COMMANDS, DIAGNOSTICS, DISTURBANCE, JOINT_STATES, PHASE, PLANT_NODE, REFERENCE
+from uarm_control.contract import (
+    ACTUATORS,
+    APA_LAWS,
+    COMMANDS,
+    DIAGNOSTICS,
+    DISTURBANCE,
+    JOINT_STATES,
+    PHASE,
+    PLANT_NODE,
+    REFERENCE,
+    brake_service,
+)
 from uarm_control.experiment import ExperimentParameters, run_loop
 from uarm_control.harness.inprocess import RunSpec, run_experiment
 from uarm_control.harness.processes import stop_process
 from uarm_control.laws import ApaExperiment, load_law
 from uarm_control.laws.disturbances import tau_d1, tau_d2
+from uarm_control.laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
 from uarm_control.models import build_model
 from uarm_control.nodes.common import (
     LATCHED_QOS,
     RELIABLE_QOS,
     array_stamp,
     ns_from_stamp,
+    stamp_from_ns,
 )
+from uarm_control.nodes.controller import ControllerNode
 from uarm_control.sim.config import RigConfig
 from uarm_control.sim.rig import RigSimulator
 
@@ -189,3 +204,75 @@ def test_ros_lockstep_run_equals_the_bare_loop_bit_for_bit(domain_id, design_fil
     assert len(stamps) == len(bare.time)
     assert np.array_equal(q, bare.position)
     assert np.array_equal(np.array([c.states[s].effort for s in stamps]), bare.effort)
+
+
+class PlainPlant(Node):
+    """A plant as any rclpy client would write one: message objects, its own JointState layout
+    (joints in another order, an extra joint, a frame_id, no effort), brake services that agree
+    and an actuator status that shows every brake request as registered (pending)."""
+
+    NAMES = ["joint3", "extra", "joint1", "joint2"]
+
+    def __init__(self, context):
+        super().__init__("plain_plant", context=context)
+        self.state_pub = self.create_publisher(JointState, JOINT_STATES, RELIABLE_QOS)
+        self.actuators_pub = self.create_publisher(JointState, ACTUATORS, LATCHED_QOS)
+        self.commands: dict[int, Float64MultiArray] = {}
+        self.references: dict[int, JointState] = {}
+        self.create_subscription(Float64MultiArray, COMMANDS, self._on_command, RELIABLE_QOS)
+        self.create_subscription(JointState, REFERENCE, lambda m: self.references.__setitem__(
+            ns_from_stamp(m.header.stamp), m), RELIABLE_QOS)
+        for joint in ("joint1", "joint2", "joint3"):
+            self.create_service(SetBool, brake_service(joint), lambda request, response: setattr(
+                response, "success", True) or response)
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        self.commands[array_stamp(msg)] = msg
+
+    def publish_state(self, stamp_ns: int, q: dict[str, float], qd: dict[str, float]) -> None:
+        n = len(self.NAMES)
+        status = JointState(name=list(self.NAMES), position=[0.0] * n, velocity=[1.0] * n, effort=[1.0] * n)
+        status.header.stamp, status.header.frame_id = stamp_from_ns(stamp_ns), "resets=0"
+        self.actuators_pub.publish(status)
+        msg = JointState()
+        msg.header.stamp = stamp_from_ns(stamp_ns)
+        msg.header.frame_id = "base_link"
+        msg.name = list(self.NAMES)
+        msg.position = [q.get(name, 9.0) for name in self.NAMES]
+        msg.velocity = [qd.get(name, -9.0) for name in self.NAMES]
+        self.state_pub.publish(msg)
+
+
+def test_a_plain_rclpy_client_drives_the_controller_with_its_own_message_layout(harness):
+    """The controller takes serialized states of any layout and answers with ordinary messages:
+    each command and reference equals what the ROS-free experiment computes for that state."""
+    parameters = {spec.name: spec.default for spec in CONTROLLER_PARAMETERS}
+    plant = harness.add(PlainPlant(harness.context))
+    controller = harness.add(ControllerNode(context=harness.context))
+    expected = controller_experiment_from(parameters)  # the same law, fed directly
+    joints = list(expected.joints)
+    assert harness.spin_until(lambda: plant.state_pub.get_subscription_count() > 0
+                              and controller._command_pub.get_subscription_count() > 0
+                              and controller._ready_to_start())  # its brake services are there
+    rng = np.random.default_rng(5)
+    for k in range(40):
+        stamp = k * 1_000_000
+        q = dict(zip(joints, rng.uniform(-0.2, 0.2, len(joints))))
+        qd = dict(zip(joints, rng.uniform(-1.0, 1.0, len(joints))))
+        plant.publish_state(stamp, q, qd)
+        assert harness.spin_until(lambda: stamp in plant.commands), f"no answer to state {k}"
+        output = expected.step(stamp * 1e-9, [q[j] for j in joints], [qd[j] for j in joints])
+        for request in output.brake_requests:  # the node's calls are answered success too
+            expected.confirm(request.joint, True, "")
+        command = plant.commands[stamp]
+        want = [0.0] * len(PlainPlant.NAMES)
+        for joint, torque in zip(joints, output.torque):
+            want[PlainPlant.NAMES.index(joint)] = torque
+        assert list(command.data) == want  # bit for bit, in the client's joint order
+        assert command.layout.dim[0].size == len(PlainPlant.NAMES)
+        assert harness.spin_until(lambda: stamp in plant.references)
+        reference = plant.references[stamp]
+        assert tuple(reference.name) == output.reference_joints
+        assert list(reference.position) == list(output.reference_position)
+        assert list(reference.velocity) == list(output.reference_velocity) and len(reference.effort) == 0
+    assert controller.rejected_states == 0 and controller.answered == 40

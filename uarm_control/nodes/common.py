@@ -18,7 +18,9 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ..contract import (
@@ -27,6 +29,14 @@ from ..contract import (
     parse_array_stamp_label,
 )
 from ..network import localhost_only
+from ..wire import (
+    ArrayData,
+    JointStateData,
+    MalformedMessage,
+    UnsupportedEncoding,
+    read_float64_array,
+    read_joint_state,
+)
 
 #: Reliable, keep-last: every lockstep message must arrive.
 RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -168,9 +178,52 @@ def ns_from_stamp(stamp: Time) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+def joint_state_from_bytes(data: bytes) -> JointStateData:
+    """A serialized ``sensor_msgs/JointState`` (a raw subscription's message), read.
+
+    Plain CDR is read by :func:`uarm_control.wire.read_joint_state`; another encapsulation
+    (XCDR2 from some other client) by rclpy's deserializer.
+
+    Raises
+    ------
+    MalformedMessage
+        The bytes are not a JointState.
+    """
+    try:
+        return read_joint_state(data)
+    except UnsupportedEncoding:
+        msg = _deserialized(data, JointState)
+        return JointStateData(ns_from_stamp(msg.header.stamp), msg.header.frame_id, tuple(msg.name),
+                              tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
+
+
+def array_from_bytes(data: bytes) -> ArrayData:
+    """A serialized ``std_msgs/Float64MultiArray``, read (as :func:`joint_state_from_bytes`).
+
+    Raises
+    ------
+    MalformedMessage
+        The bytes are not a Float64MultiArray.
+    """
+    try:
+        return read_float64_array(data)
+    except UnsupportedEncoding:
+        msg = _deserialized(data, Float64MultiArray)
+        return ArrayData(tuple((d.label, d.size, d.stride) for d in msg.layout.dim), msg.layout.data_offset,
+                         tuple(msg.data))
+
+
+def _deserialized(data: bytes, msg_type: type) -> Any:
+    try:
+        return deserialize_message(data, msg_type)
+    except Exception as error:  # rclpy raises a bare RuntimeError-like error on bad bytes
+        raise MalformedMessage(f"not a {msg_type.__name__}: {error}") from None
+
+
 def state_problem(msg: Any, joints: Sequence[str]) -> str | None:
-    """Why a ``JointState`` is not a usable plant state for ``joints`` (``None`` if it is): names
-    missing, field lengths different from the names', non-finite position or velocity."""
+    """Why a ``JointState`` (a message object or :class:`~uarm_control.wire.JointStateData`) is not
+    a usable plant state for ``joints`` (``None`` if it is): names missing, field lengths
+    different from the names', non-finite position or velocity."""
     names = list(msg.name)
     missing = [j for j in joints if j not in names]
     if missing:

@@ -53,15 +53,16 @@ from ..sim.lockstep import (
     actuator_fault,
     requests_registered,
 )
+from ..wire import ArrayWriter, JointStateData, JointStateWriter, MalformedMessage
 from .common import (
     LATCHED_QOS,
     LATEST_QOS,
     RELIABLE_QOS,
     ContractNode,
     declare_parameters,
+    joint_state_from_bytes,
     ns_from_stamp,
     run_node,
-    stamped_array,
     state_problem,
 )
 
@@ -93,10 +94,10 @@ class ControllerNode(ContractNode):
         self._absorb_next_reset = False  # a reset already seen as plant time going backwards
         self._fault_brake_clients: dict[str, Any] = {}
         self._last_stamp_ns: int | None = None
-        self._waiting: JointState | None = None
+        self._waiting: JointStateData | None = None
         self._published_phase: int | None = None
         self._requests: dict[str, tuple[bool, object, float]] = {}  # joint -> (engage, future or None, sent wall)
-        self._names: list[str] | None = None
+        self._names: tuple[str, ...] | None = None
         self._index: list[int] = []
         self._actuators: ActuatorStatus | None = None
         self._held_command: tuple[int, dict[str, bool], list[float]] | None = None  # stamp, requests, torque
@@ -104,13 +105,14 @@ class ControllerNode(ContractNode):
         self._command_pub = self.create_publisher(Float64MultiArray, COMMANDS, RELIABLE_QOS)
         self._reference_pub = self.create_publisher(JointState, REFERENCE, RELIABLE_QOS)
         self._phase_pub = self.create_publisher(UInt8, PHASE, LATCHED_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS, raw=True)
         self.create_subscription(JointState, ACTUATORS, self._on_actuators, LATCHED_QOS)
         self._brake_clients = {j: self.create_client(SetBool, brake_service(j)) for j in self.experiment.brake_joints}
         self.create_service(Trigger, START_SERVICE, self._on_start)
         self.create_timer(0.01, self._poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._command = Float64MultiArray()
-        self._reference = JointState()
+        # the hot path's messages, serialized (uarm_control.wire): one writer per layout
+        self._command_writer: ArrayWriter | None = None
+        self._reference_writers: dict[tuple, JointStateWriter] = {}
         #: Completed when the experiment reaches phase 3 (done) or 255 (fault).
         self.finished = Future()
         self._publish_phase(Phase.IDLE)
@@ -137,13 +139,17 @@ class ControllerNode(ContractNode):
         self.gate.forget()
         self._publish_phase(Phase.IDLE)
 
-    def _on_state(self, msg: JointState) -> None:
-        problem = state_problem(msg, self.experiment.joints)  # before the gate: junk never moves it
+    def _on_state(self, data: bytes) -> None:
+        try:
+            msg = joint_state_from_bytes(data)
+            problem = state_problem(msg, self.experiment.joints)  # before the gate: junk never moves it
+        except MalformedMessage as error:
+            problem = str(error)
         if problem is not None:
             self.rejected_states += 1
             self.get_logger().error(f"{JOINT_STATES} message ignored: {problem}", throttle_duration_sec=1.0)
             return
-        stamp = ns_from_stamp(msg.header.stamp)
+        stamp = msg.stamp_ns
         if not self.gate.first_time(stamp):
             return
         self._last_state_wall = time.monotonic()
@@ -276,8 +282,9 @@ class ControllerNode(ContractNode):
         msg = self._waiting
         if msg is None or self._held_command is not None:
             return
-        if self._names != list(msg.name):
-            self._names = list(msg.name)
+        if self._names != msg.name:
+            self._names = msg.name
+            self._command_writer = ArrayWriter(len(self._names))
             try:
                 self._index = [self._names.index(j) for j in self.experiment.joints]
             except ValueError:
@@ -289,8 +296,8 @@ class ControllerNode(ContractNode):
         q = [position[i] for i in self._index]  # finite: state_problem checked it on arrival
         qd = [velocity[i] for i in self._index]
         self._collect_brake_answers()
-        stamp = msg.header.stamp
-        output = self.experiment.step(ns_from_stamp(stamp) * 1e-9, q, qd)
+        stamp = msg.stamp_ns
+        output = self.experiment.step(stamp * 1e-9, q, qd)
         if output is None:
             return  # a brake answer is due: hold this state until it arrives (the timer retries)
         self._waiting = None
@@ -300,30 +307,34 @@ class ControllerNode(ContractNode):
             if output.phase == Phase.FAULT:
                 self.get_logger().error(f"fault: {self.experiment.fault_reason}")
         if output.reference_joints:
-            ref = self._reference
-            ref.header.stamp = stamp
-            ref.name = list(output.reference_joints)
-            ref.position = output.reference_position
-            ref.velocity = output.reference_velocity
-            self._reference_pub.publish(ref)
+            self._publish_reference(stamp, output)
         if output.phase == Phase.DONE and not self.hold_after_done:
             return  # the experiment is over: no more commands (a lockstep plant stops here)
         if not all(math.isfinite(x) for x in output.torque):
-            self._fault(f"non-finite control output {output.torque} at t={ns_from_stamp(stamp) * 1e-9:.4f} s")
+            self._fault(f"non-finite control output {output.torque} at t={stamp * 1e-9:.4f} s")
             return
         torque = [0.0] * len(self._names)
         for i, value in zip(self._index, output.torque):
             torque[i] = value
         if output.brake_requests:  # answer only once the plant has registered the requests
-            self._held_command = (ns_from_stamp(stamp), {r.joint: r.engage for r in output.brake_requests}, torque)
+            self._held_command = (stamp, {r.joint: r.engage for r in output.brake_requests}, torque)
             self._release_held_command()
             return
-        self._publish_command(torque, ns_from_stamp(stamp))
+        self._publish_command(torque, stamp)
+
+    def _publish_reference(self, stamp_ns: int, output: ControlOutput) -> None:
+        """``/uarm/controller/reference`` for the state stamped ``stamp_ns`` (effort empty)."""
+        position, velocity = output.reference_position, output.reference_velocity
+        key = (tuple(output.reference_joints), len(position), len(velocity))
+        writer = self._reference_writers.get(key)
+        if writer is None:
+            writer = self._reference_writers[key] = JointStateWriter(key[0], lengths=(key[1], key[2], 0))
+        self._reference_pub.publish(writer.pack(stamp_ns, position, velocity, ()))
 
     def _publish_command(self, torque: list[float], stamp_ns: int | None) -> None:
         """Publish the answer to the state stamped ``stamp_ns`` (the stamp travels with it, so the
         plant never applies it to another state)."""
-        self._command_pub.publish(stamped_array(torque, stamp_ns, reuse=self._command))
+        self._command_pub.publish(self._command_writer.pack(torque, stamp_ns))
         self.answered += 1
 
     def _publish_phase(self, phase: Phase) -> None:

@@ -22,14 +22,15 @@ from ..laws.parameters import (
 )
 from ..models import known_joint_names
 from ..sim.lockstep import StampGate
+from ..wire import ArrayWriter, MalformedMessage
 from .common import (
     LATEST_QOS,
     RELIABLE_QOS,
     ContractNode,
     declare_parameters,
+    joint_state_from_bytes,
     ns_from_stamp,
     run_node,
-    stamped_array,
     state_problem,
 )
 
@@ -58,10 +59,10 @@ class DisturbanceNode(ContractNode):
         self._experiment_start_ns: int | None = None
         self.gate = StampGate()
         self.published = 0
-        self._message = Float64MultiArray()
-        self._names: list[str] | None = None
+        self._writer: ArrayWriter | None = None
+        self._names: tuple[str, ...] | None = None
         self._pub = self.create_publisher(Float64MultiArray, DISTURBANCE, RELIABLE_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS, raw=True)
         if self.experiment_time:
             self.create_subscription(JointState, REFERENCE, self._on_reference, RELIABLE_QOS)
         self.get_logger().info(f"profile {self.profile_name} on {self.joint} "
@@ -82,23 +83,28 @@ class DisturbanceNode(ContractNode):
                 values[index] = value
         return values
 
-    def _on_state(self, msg: JointState) -> None:
-        problem = state_problem(msg, self.disturbance.joints)  # before the gate: junk never moves it
+    def _on_state(self, data: bytes) -> None:
+        try:
+            msg = joint_state_from_bytes(data)
+            problem = state_problem(msg, self.disturbance.joints)  # before the gate: junk never moves it
+        except MalformedMessage as error:
+            problem = str(error)
         if problem is not None:
             self.get_logger().error(f"{JOINT_STATES} message ignored: {problem}", throttle_duration_sec=1.0)
             return
-        stamp_ns = ns_from_stamp(msg.header.stamp)
+        stamp_ns = msg.stamp_ns
         if not self.gate.first_time(stamp_ns):
             return
-        names = list(msg.name)
+        names = msg.name
         if names != self._names:
             try:
-                self.disturbance = gated_disturbance_from(self.parameters, names)
+                self.disturbance = gated_disturbance_from(self.parameters, list(names))
             except ValueError as error:
                 self.get_logger().error(f"{error} ({JOINT_STATES})", throttle_duration_sec=5.0)
                 return
             self._names = names
-        self._pub.publish(stamped_array(self._values_at(stamp_ns), stamp_ns, reuse=self._message))
+            self._writer = ArrayWriter(len(names))
+        self._pub.publish(self._writer.pack(self._values_at(stamp_ns), stamp_ns))
         self.published += 1
 
 

@@ -67,12 +67,13 @@ from ..sim.lockstep import (
     checked_disturbance,
 )
 from ..sim.parameters import MODEL_PARAMETER, plant_parameter_specs, rig_from
+from ..wire import JointStateWriter, clock_bytes
 from .common import (
     INPUT_QOS,
     LATCHED_QOS,
     RELIABLE_QOS,
     ContractNode,
-    array_stamp,
+    array_from_bytes,
     declare_parameters,
     run_node,
     stamp_from_ns,
@@ -133,13 +134,13 @@ class PlantNode(ContractNode):
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK, RELIABLE_QOS) if self.mode == LOCKSTEP else None
         self._actuators_pub = self.create_publisher(JointState, ACTUATORS, LATCHED_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE_QOS)
-        # deeper than one sample: a malformed or extra message must not displace a valid answer
-        self._command_sub = self.create_subscription(Float64MultiArray, COMMANDS, self._on_command, INPUT_QOS)
+        # deeper than one sample: a malformed or extra message must not displace a valid answer;
+        # serialized on the hot path (uarm_control.wire), read and checked here
+        self._command_sub = self.create_subscription(Float64MultiArray, COMMANDS, self._on_command, INPUT_QOS,
+                                                     raw=True)
         self._disturbance_sub = self.create_subscription(Float64MultiArray, DISTURBANCE,
-                                                         self._on_disturbance, INPUT_QOS)
-        self._state_msg = JointState()
-        self._state_msg.name = self.joint_names
-        self._clock_msg = ClockMsg()
+                                                         self._on_disturbance, INPUT_QOS, raw=True)
+        self._state_writer = JointStateWriter(self.joint_names)
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
         self._running = True
@@ -189,14 +190,9 @@ class PlantNode(ContractNode):
             if state is not None and state[0] >= self._published_state_seq:
                 self._published_state_seq = state[0]
                 _, stamp_ns, position, velocity, effort = state
-                stamp = stamp_from_ns(stamp_ns)
                 if self._clock_pub is not None:
-                    self._clock_msg.clock = stamp
-                    self._clock_pub.publish(self._clock_msg)
-                msg = self._state_msg
-                msg.header.stamp = stamp
-                msg.position, msg.velocity, msg.effort = position, velocity, effort
-                self._state_pub.publish(msg)
+                    self._clock_pub.publish(clock_bytes(stamp_ns))
+                self._state_pub.publish(self._state_writer.pack(stamp_ns, position, velocity, effort))
             if status is not None and status[0] > self._published_actuators_seq:
                 self._published_actuators_seq = status[0]
                 actuators = status[1]
@@ -278,13 +274,14 @@ class PlantNode(ContractNode):
         self.rejected[topic] += 1
         self.get_logger().error(f"rejected message on {topic}: {error}", throttle_duration_sec=1.0)
 
-    def _on_command(self, msg: Float64MultiArray) -> None:
+    def _on_command(self, data: bytes) -> None:
         try:
+            msg = array_from_bytes(data)
             command = checked_command(msg.data, self.sim.motor_mask, self.max_command)
-        except ValueError as error:
+        except ValueError as error:  # MalformedMessage included
             self._reject(COMMANDS, error)
             return
-        stamp = array_stamp(msg)
+        stamp = msg.stamp_ns
         state = status = None
         with self.lock:
             if self.mode == LOCKSTEP:
@@ -301,13 +298,14 @@ class PlantNode(ContractNode):
         self._publish(state, status)
         self._check_estop()
 
-    def _on_disturbance(self, msg: Float64MultiArray) -> None:
+    def _on_disturbance(self, data: bytes) -> None:
         try:
+            msg = array_from_bytes(data)
             disturbance = checked_disturbance(msg.data, self.n, self.max_disturbance)
         except ValueError as error:
             self._reject(DISTURBANCE, error)
             return
-        stamp = array_stamp(msg)
+        stamp = msg.stamp_ns
         state = status = None
         with self.lock:
             if self.mode == REALTIME:
