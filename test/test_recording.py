@@ -17,6 +17,7 @@ from rosbags.rosbag2 import Reader
 
 from uarm_control import contract
 from uarm_control.recording import (
+    BackgroundRecorder,
     CONTRACT_TOPICS,
     STATE_KEY,
     WORK_DIR,
@@ -290,6 +291,32 @@ def test_receive_time_base(tmp_path):
     assert recorder.record("/joint_states", joint_state(5, NAMES, [0.0] * 3), receive_ns=777) == 777
     recorder.close()
     assert metadata(tmp_path / "rx")["custom_data"]["time_base"] == "receive"
+
+
+def test_the_background_recorder_writes_what_the_recorder_writes_in_order(tmp_path):
+    """The node's writer thread: the same entries (plain sqlite3 read) as recording directly,
+    splits included, errors reported instead of raised, everything queued written by close."""
+    stream = [(topic, data) for topic, _, data in sample_messages(400)] + [("/uarm/controller/phase", phase(3))]
+    direct = BagRecorder(tmp_path / "direct", fsync=False, split_seconds=3600)
+    for topic, data in stream:
+        direct.record(topic, data)
+    direct.close()
+    errors = []
+    background = BackgroundRecorder(BagRecorder(tmp_path / "thread", fsync=False, split_seconds=3600),
+                                    on_error=lambda what, error: errors.append((what, type(error))))
+    for k, (topic, data) in enumerate(stream):
+        background.record(topic, data)
+        if k == 700:
+            background.tick()
+            assert background.flush(10.0)
+            assert background.recorder.counts["/clock"] == 176  # written by then
+    background.record("/not/recorded", b"")
+    summary = background.close()
+    assert background.close() is summary  # idempotent
+    assert errors == [("/not/recorded", RecordingError)]
+    assert summary.message_count == len(stream) and summary.stamp_fallbacks == 0
+    assert (read_sqlite_plainly(tmp_path / "thread" / summary.files[0])
+            == read_sqlite_plainly(tmp_path / "direct" / "direct_0.db3"))
 
 
 def test_plant_time_base_needs_a_plant_clock_topic(tmp_path):

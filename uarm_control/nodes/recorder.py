@@ -1,9 +1,11 @@
 """``recorder``: node ``uarm_recorder``, writes topics to a crash-safe rosbag2 bag (rosbags).
 
-A thin shell over :class:`uarm_control.recording.BagRecorder`: one raw subscription per
-topic (CDR bytes passed through, never re-serialized), a steady-clock timer that closes a
-split every ``split_seconds``, and a ``main`` that on SIGINT / SIGTERM first takes what is
-still queued, then closes the bag. Bag layout, time base and crash safety: ``docs/recording.md``.
+A thin shell over :class:`uarm_control.recording.BagRecorder`, run on its own writer thread
+(:class:`~uarm_control.recording.BackgroundRecorder`: opening and closing sqlite3 splits takes
+≈ 0.2 s of disk syncs, which must not stall the executor): one raw subscription per topic (CDR
+bytes passed through, never re-serialized) whose callback only queues the bytes, a steady-clock
+timer that closes a split every ``split_seconds``, and a ``main`` that on SIGINT / SIGTERM first
+takes what is still queued, then closes the bag. Bag layout, time base and crash safety: ``docs/recording.md``.
 """
 from __future__ import annotations
 
@@ -27,6 +29,7 @@ from rclpy.signals import SignalHandlerOptions
 from ..contract import RECORDER_NODE, ParameterSpec
 from ..recording import (
     CONTRACT_TOPICS,
+    BackgroundRecorder,
     BagRecorder,
     RecordingError,
     RecordingSummary,
@@ -132,9 +135,10 @@ class RecorderNode(ContractNode):
         custom = {key: p[key] for key in ("controller", "disturbance") if p[key]}
         custom.update(extra)
         output = p["output"] or default_output()
-        self.recorder = BagRecorder(output, topics, storage=p["storage"], time_base=p["time_base"],
-                                    custom_data=custom, split_seconds=float(p["split_seconds"]),
-                                    fsync=bool(p["fsync"]))
+        self.recorder = BackgroundRecorder(
+            BagRecorder(output, topics, storage=p["storage"], time_base=p["time_base"], custom_data=custom,
+                        split_seconds=float(p["split_seconds"]), fsync=bool(p["fsync"])),
+            on_error=self._write_failed)
         #: Messages received (all topics), and callbacks that failed (logged).
         self.received = 0
         self.errors = 0
@@ -150,20 +154,20 @@ class RecorderNode(ContractNode):
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received += 1
-        try:
-            self.recorder.record(topic, data)
-        except Exception as error:  # a node never dies on one message; say so loudly
-            self.errors += 1
-            self.get_logger().error(f"could not record a message on {topic}: {error}",
-                                    throttle_duration_sec=1.0)
+        self.recorder.record(topic, data)
 
-    def _on_tick(self) -> None:
-        try:
-            self.recorder.tick()
-        except Exception as error:
-            self.errors += 1
+    def _write_failed(self, what: str, error: Exception) -> None:
+        """On the writer thread: a message or a split could not be written (a node never dies on
+        one message; say so loudly)."""
+        self.errors += 1
+        if what == "split":
             self.get_logger().error(f"could not close a split of {self.recorder.path}: {error}",
                                     throttle_duration_sec=1.0)
+        else:
+            self.get_logger().error(f"could not record a message on {what}: {error}", throttle_duration_sec=1.0)
+
+    def _on_tick(self) -> None:
+        self.recorder.tick()
         if self.recorder.time_base.last_error is not None:
             self.get_logger().warning(f"unreadable stamp, used the latest plant time instead: "
                                       f"{self.recorder.time_base.last_error}", throttle_duration_sec=5.0)
