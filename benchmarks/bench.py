@@ -7,7 +7,8 @@ lockstep
     the plant, disturbance and controller nodes in one process (with and without the recorder,
     as the study runs them), as separate processes, and the same loop with no ROS at all
     (``uarm_control.experiment``: the physical limit of this design); real-time factor at 1 kHz, the ratio
-    ROS / bare, and the rclpy floor (a two-message ping-pong, the least a lockstep step costs).
+    ROS / bare, and the rclpy floor (a two-message ping-pong, the least a lockstep step costs),
+    with message objects and serialized as the nodes exchange them.
 realtime
     the plant stepping on the wall clock at 1 kHz and 500 Hz with the controller answering, for
     ``--realtime-seconds`` (≥ 20 s): |period − T| p50 / p99 / max and the share of missed periods.
@@ -81,6 +82,7 @@ from uarm_control.recording import BagRecorder
 from uarm_control.scoring import load_run, score_run
 from uarm_control.synthesis.design_file import design_to_dict, write_design_file
 from uarm_control.synthesis.pipeline import DesignOptions, design_all
+from uarm_control.wire import ArrayWriter, JointStateWriter, read_float64_array, read_joint_state
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_recording import lockstep_mix  # noqa: E402  (the same message mix as the recording benchmark)
@@ -176,8 +178,9 @@ def bench_processes(design_file: Path, domain: int) -> float:
         context.try_shutdown()
 
 
-def bench_floor(domain: int, trips: int = 3000) -> float:
-    """Round trips per second of the smallest lockstep exchange: a JointState out, a command back."""
+def bench_floor(domain: int, trips: int = 3000, raw: bool = False) -> float:
+    """Round trips per second of the smallest lockstep exchange: a JointState out, a command back;
+    ``raw``: as the nodes exchange them, serialized (uarm_control.wire) both ways."""
     context = Context()
     context.init(domain_id=domain)
     a, b = Node("floor_a", context=context), Node("floor_b", context=context)
@@ -186,10 +189,16 @@ def bench_floor(domain: int, trips: int = 3000) -> float:
     done, count = Future(), [0]
     state = JointState(name=list(UARM_JOINTS))
     command = Float64MultiArray()
-    def on_command(_):
+    state_writer, command_writer = JointStateWriter(UARM_JOINTS), ArrayWriter(len(UARM_JOINTS))
+
+    def on_command(data):
         count[0] += 1
         if count[0] >= trips:
             done.set_result(True)
+            return
+        if raw:
+            command_data = read_float64_array(data).data
+            state_pub.publish(state_writer.pack(count[0], command_data, [0.0] * 3, [0.0] * 3))
             return
         state.header.stamp.nanosec = count[0]
         state.position = [0.1, 0.2, 0.3]
@@ -197,12 +206,16 @@ def bench_floor(domain: int, trips: int = 3000) -> float:
         state.effort = [0.0, 0.0, 0.0]
         state_pub.publish(state)
 
-    def on_state(_):
+    def on_state(data):
+        if raw:
+            stamp = read_joint_state(data).stamp_ns
+            command_pub.publish(command_writer.pack([0.1, 0.2, 0.3], stamp))
+            return
         command.data = [0.1, 0.2, 0.3]
         command_pub.publish(command)
 
-    a.create_subscription(Float64MultiArray, "/bench/command", on_command, RELIABLE_QOS)
-    b.create_subscription(JointState, "/bench/state", on_state, RELIABLE_QOS)
+    a.create_subscription(Float64MultiArray, "/bench/command", on_command, RELIABLE_QOS, raw=raw)
+    b.create_subscription(JointState, "/bench/state", on_state, RELIABLE_QOS, raw=raw)
     executor = make_executor(context)
     executor.add_node(a)
     executor.add_node(b)
@@ -210,7 +223,7 @@ def bench_floor(domain: int, trips: int = 3000) -> float:
         while state_pub.get_subscription_count() == 0 or command_pub.get_subscription_count() == 0:
             executor.spin_once(timeout_sec=0.01)
         start = time.perf_counter()
-        state_pub.publish(state)
+        state_pub.publish(state_writer.pack(0, [0.0] * 3, [0.0] * 3, [0.0] * 3) if raw else state)
         executor.spin_until_future_complete(done, timeout_sec=60)
         return trips / (time.perf_counter() - start)
     finally:
@@ -227,6 +240,7 @@ def section_lockstep(workdir: Path, repeats: int, domain: int) -> dict[str, Any]
     recorded = [bench_in_process(design, domain, True, workdir) for _ in range(repeats)]
     processes = [bench_processes(design, domain) for _ in range(repeats)]
     floor = [bench_floor(domain) for _ in range(repeats)]
+    floor_raw = [bench_floor(domain, raw=True) for _ in range(repeats)]
     b, a, r, p = (_median(x) for x in (bare, alone, recorded, processes))
     return {
         "experiment": f"APA, law {LAW}, disturbance {PROFILE}, default rig, 1 kHz",
@@ -238,6 +252,7 @@ def section_lockstep(workdir: Path, repeats: int, domain: int) -> dict[str, Any]
         "ros_over_bare": {"in_process": round(b / a, 2), "in_process_with_recorder": round(b / r, 2),
                           "separate_processes": round(b / p, 2)},
         "rclpy_floor_round_trips_per_s": _summary(floor),
+        "rclpy_floor_serialized_round_trips_per_s": _summary(floor_raw),
     }
 
 
