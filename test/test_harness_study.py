@@ -27,11 +27,11 @@ def design_file(tmp_path_factory):
 def test_reduced_study_records_scores_and_reports(tmp_path, design_file, capsys):
     out = tmp_path / "study"
     assert study(["--output", str(out), "--design-file", str(design_file), "--laws", "hinf",
-                  "--disturbances", "td1", "--no-progress"]) == 0
+                  "--disturbances", "td1", "--no-progress", "--rig", "default"]) == 0
     printed = capsys.readouterr().out
     assert "Table 5" in printed and "Table 7" in printed and "1.43" in printed and "6.8" in printed
     results = json.loads((out / "results.json").read_text())
-    assert len(results["scores"]) == 1 and len(results["runs"]) == 1
+    assert len(results["scores"]) == 1 and len(results["runs"]) == 1 and results["study"]["rig"] == "default"
     record = results["scores"][0]
     assert record["controller"] == "hinf" and record["disturbance"] == "td1" and record["T_f"] == pytest.approx(5.0)
     assert (out / "bags" / "hinf_td1" / "metadata.yaml").exists()
@@ -57,3 +57,22 @@ def test_study_refuses_to_overwrite_foreign_folders(tmp_path, design_file):
         study(["--output", str(tmp_path), "--design-file", str(design_file), "--laws", "ct",
                "--disturbances", "none", "--no-progress"])
     assert (tmp_path / "keep.txt").exists()
+
+
+def test_the_study_runs_on_the_rig_it_is_given(tmp_path, design_file):
+    """--rig FILE: the plant is that params file's (here the clean rig with a 3-period delay)."""
+    from uarm_control.harness.config import config_dir
+    rig = tmp_path / "rig.yaml"
+    rig.write_text((config_dir() / "plant.yaml").read_text().replace("command_delay: 0", "command_delay: 3"))
+    out = tmp_path / "study"
+    assert study(["--output", str(out), "--laws", "ct", "--disturbances", "none", "--no-progress",
+                  "--no-figures", "--rig", str(rig)]) == 0
+    effort = load_run(out / "bags" / "ct_none").effort
+    clean = run_loop(RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"]),
+                     ApaExperiment(build_model("uarm2"), load_law("ct", "", 1e-3).gains, None))
+    delayed = run_loop(RigSimulator(RigConfig(command_delay=3), configuration="APA", brakes_engaged=["joint3"]),
+                       ApaExperiment(build_model("uarm2"), load_law("ct", "", 1e-3).gains, None))
+    assert np.array_equal(effort, delayed.effort) and not np.array_equal(effort, clean.effort)
+    with pytest.raises(SystemExit, match="nor a params file"):
+        study(["--output", str(tmp_path / "other"), "--rig", "no_such_rig", "--no-progress"])
+    assert not (tmp_path / "other").exists()

@@ -75,8 +75,8 @@ TABLE_5: dict[int, dict] = {1: dict(hinf=1.43, h2hinf=1.05, mu=[1.43, 0.99]),
                             2: dict(hinf=0.94, h2hinf=0.999, mu=[0.94, 0.92])}
 
 # -- Tables 6–8: E_τ (N·m·s) and L2 --------------------------------------------------------------------------------
-#: ``(E_τ, L2)`` per (law, disturbance profile). The seed heads the L2 column "[°]²"; eq. 28 is a
-#: root-mean-square, so the values are read as degrees (assumptions S1). No row for ``ct``.
+#: ``(E_τ, L2)`` per (law, disturbance profile). The seed heads the L2 column "[°]²" while eq. 28 is a
+#: root-mean-square; the values are read as the mean square in deg², L2_deg² (assumptions S1). No row for ``ct``.
 TABLES_6_8: dict[tuple[str, str], tuple[float, float]] = {
     ("h2", "none"): (1.78, 4.9), ("hinf", "none"): (1.09, 3.6),
     ("h2hinf", "none"): (1.41, 3.1), ("mu", "none"): (1.31, 3.8),

@@ -104,7 +104,8 @@ def plot_comparison(scores: Sequence[RunScore], path: Path | str, *, paper: bool
     width = 0.8 / max(1, len(laws))
     labels = [SHORT_LABELS.get(d, d or "unlabelled") if d else "unlabelled" for d, _ in groups]
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for axis, metric, unit in ((axes[0], "E_tau", "E_τ (N·m·s)"), (axes[1], "L2_deg", "L2 (°)")):
+    # the seed's L2 column is read as a mean square (docs/assumptions.md, S1): compared with L2²
+    for axis, metric, unit in ((axes[0], "E_tau", "E_τ (N·m·s)"), (axes[1], "L2_sq_deg", "L2² = mean ‖e‖² (°²)")):
         paper_label = "seed 000"
         for i, law in enumerate(laws):
             xs, ys, paper_xs, paper_ys = [], [], [], []

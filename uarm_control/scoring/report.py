@@ -12,9 +12,9 @@ from .metrics import RunScore
 from .paper import DISTURBANCE_TABLES, LAW_NAMES, law_name, paper_value
 
 #: Why the L2 column says ° where the seed says [°]².
-L2_UNIT_NOTE = ("L2 is eq. (28)'s root-mean-square position error, in degrees; the seed's tables "
-                "head the column [°]², which a square root of a mean squared error in degrees "
-                "is not, so its values are read as degrees.")
+L2_UNIT_NOTE = ("L2 is eq. (28)'s root-mean-square position error, in degrees, and L2² its square, the "
+                "mean squared error in °²; the seed's tables head their L2 column [°]², and their values "
+                "fit a mean square (docs/assumptions.md, S1): compare the paper's L2 with L2² (°²).")
 
 
 def _group_key(disturbance: str | None) -> tuple[int, str]:
@@ -63,14 +63,14 @@ def format_tables(scores: Sequence[RunScore], *, paper: bool = False) -> str:
     """
     blocks = []
     for disturbance, rows in grouped(scores):
-        header = ["Configuration", "E_τ (N·m·s)", "L2 (°)"]
+        header = ["Configuration", "E_τ (N·m·s)", "L2 (°)", "L2² (°²)"]
         if paper:
             header += ["paper E_τ", "paper L2"]
         header += ["T_f (s)", "bag"]
         lines = [f"{table_title(disturbance)}", "",
                  "| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
         for score in rows:
-            cells = [law_name(score.controller), f"{score.E_tau:.3f}", f"{score.L2_deg:.2f}"]
+            cells = [law_name(score.controller), f"{score.E_tau:.3f}", f"{score.L2_deg:.2f}", f"{score.L2_sq_deg:.2f}"]
             if paper:
                 value = paper_value(score.controller, score.disturbance)
                 cells += [f"{value[0]:.2f}", f"{value[1]:.1f}"] if value else ["–", "–"]
