@@ -61,8 +61,13 @@ def test_a_smaller_gamma_gives_a_smaller_error_as_the_seed_claims(results):
 def test_the_uarm_in_configuration_AAA_reaches_its_targets(results):
     _, data = results
     uarm = next(r for r in data["runs"] if r["case"] == UARM_CASE)
-    assert max(abs(x) for x in uarm["final_error_deg"]) < 0.1, uarm["final_error_deg"]
+    assert max(abs(x) for x in uarm["final_error_deg"]) < 0.2, uarm["final_error_deg"]
     assert uarm["peak_torque"] < 2.0  # inside the motors' limit
+    # what is left is stiction's dead band: every joint at rest, held with less than its static
+    # level (config/plant.yaml: 0.002 N·m) although the law still pushes toward the target
+    run = load_run(uarm["bag"])
+    assert np.all(run.position[-200:] == run.position[-1]) and np.all(np.abs(run.effort[-1]) < 0.002), run.effort[-1]
+    assert np.all(np.abs(run.effort[-1]) > 0.0)
 
 
 def test_the_nodes_compute_what_the_ros_free_experiment_computes(results, tmp_path):
