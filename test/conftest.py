@@ -9,6 +9,7 @@ import os
 
 import pytest
 
+from uarm_control import kernels
 from uarm_control.harness.domain import private_domain
 from uarm_control.network import localhost_only
 
@@ -16,6 +17,13 @@ from uarm_control.network import localhost_only
 os.environ.pop("ROS_STATIC_PEERS", None)
 os.environ.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
 localhost_only()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    """Load the numba kernels once before any test (compiling them into numba's on-disk cache on a
+    fresh clone, ≈ 8 s here), so node processes started by tests load them instead of each compiling."""
+    kernels.warm_up()
 
 
 @pytest.fixture

@@ -36,10 +36,10 @@ from typing import Mapping
 
 from numpy.typing import ArrayLike
 
-from .. import seed000
+from .. import kernels, seed000
 from ..contract import UARM_JOINTS, Phase
 from ..models import RobotModel
-from .computed_torque import PdGains, computed_torque
+from .computed_torque import CompiledComputedTorque, PdGains, computed_torque
 from .robust import RobustController, robust_correction
 from .trajectory import QuinticSegment
 
@@ -141,6 +141,9 @@ class ApaExperiment:
         acceleration feedforward is the reference's *mean* acceleration over the coming period,
         ``(q̇_d(t + T) - q̇_d(t)) / T``: the exact ZOH discretization of eq. 5's ``q̈_d`` term
         (with ``q̈_d(t)`` itself the tracking error lags by about ``T/2`` of reference jerk).
+    kernel:
+        Computed torque in ``python`` (:func:`computed_torque`, the reference) or ``compiled``
+        (:class:`CompiledComputedTorque`); ``auto``: compiled when numba imports.
     """
 
     JOINTS = UARM_JOINTS
@@ -151,7 +154,7 @@ class ApaExperiment:
     def __init__(self, model: RobotModel, gains: Mapping[int, PdGains],
                  robust: Mapping[int, RobustController | None] | None = None,
                  schedule: ApaSchedule | None = None, coupling_floor: float = 0.02,
-                 period: float = 1e-3) -> None:
+                 period: float = 1e-3, kernel: str = kernels.AUTO) -> None:
         if tuple(model.joint_names) != self.JOINTS:
             raise ValueError(f"the APA experiment needs the UArm II joints {self.JOINTS}, got {model.joint_names}")
         if len(gains[1].Kp) != 1 or len(gains[2].Kp) != 2:
@@ -166,6 +169,13 @@ class ApaExperiment:
         self.period = float(period)
         self.targets = [float(x) for x in self.schedule.targets]
         self._joint1_gains = PdGains(self.gains[2].Kp[:1], self.gains[2].Kv[:1])
+        self.kernel = kernels.resolve_kernel(kernel)
+        if self.kernel == kernels.COMPILED and getattr(model, "kernel_constants", lambda: None)() is None:
+            self.kernel = kernels.PYTHON
+        if self.kernel == kernels.COMPILED:
+            self._law = CompiledComputedTorque(model)
+        else:
+            self._law = lambda q, qd, **kwargs: computed_torque(model, q, qd, **kwargs)
         self.reset()
 
     def reset(self) -> None:
@@ -300,7 +310,7 @@ class ApaExperiment:
     def _phase1(self, q: list[float], qd: list[float], t: float) -> ControlOutput:
         pos, vel, acc = self._reference(self._trajectory1, t)
         v = self._robust_term(1, [pos[0] - q[1]])
-        law = computed_torque(self.model, q, qd, active=[0], passive=[1], q_ref=pos, qd_ref=vel,
+        law = self._law(q, qd, active=[0], passive=[1], q_ref=pos, qd_ref=vel,
                               qdd_ref=acc, gains=self.gains[1], v=v, coupling_floor=self.coupling_floor)
         self.guard_activations += law.guarded
         return ControlOutput(law.torque, Phase.PHASE1, (J2,), pos, vel, guarded=law.guarded)
@@ -311,11 +321,11 @@ class ApaExperiment:
         pos, vel = p1 + p3, v1 + v3
         phase = Phase.DONE if self.stage == Stage.DONE else Phase.PHASE2
         if self.stage == Stage.RELEASE3:  # joint 3 still braked: drive joint 1 alone, no robust term yet
-            law = computed_torque(self.model, q, qd, active=[0], passive=[], q_ref=p1, qd_ref=v1,
+            law = self._law(q, qd, active=[0], passive=[], q_ref=p1, qd_ref=v1,
                                   qdd_ref=a1, gains=self._joint1_gains)
         else:
             v = self._robust_term(2, [pos[0] - q[0], pos[1] - q[2]])
-            law = computed_torque(self.model, q, qd, active=[0, 2], passive=[], q_ref=pos, qd_ref=vel,
+            law = self._law(q, qd, active=[0, 2], passive=[], q_ref=pos, qd_ref=vel,
                                   qdd_ref=a1 + a3, gains=self.gains[2], v=v)
         return ControlOutput(law.torque, phase, (J1, J3), pos, vel)
 

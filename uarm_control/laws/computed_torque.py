@@ -18,6 +18,7 @@ from typing import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import kernels
 from ..models import RobotModel, partition_terms
 
 
@@ -97,3 +98,59 @@ def computed_torque(model: RobotModel, q: Sequence[float], qd: Sequence[float], 
             torque[i] = float(value)
         guarded = part.guarded
     return ComputedTorque(torque, e, e_rate, guarded)
+
+
+class CompiledComputedTorque:
+    """:func:`computed_torque` on ``model`` through :func:`uarm_control.kernels.computed_torque_3r`
+    for the UArm II's two APA cases (one active joint driving one passive joint; active joints
+    only), the same arithmetic compiled; other cases and models go through :func:`computed_torque`.
+    Agrees with it to rounding (``test/test_laws_compiled.py``)."""
+
+    def __init__(self, model: RobotModel) -> None:
+        constants = getattr(model, "kernel_constants", None)
+        constants = constants() if constants is not None else None
+        if constants is None or not kernels.AVAILABLE:
+            raise ValueError("no compiled computed torque for this model (or numba is missing)")
+        self.model = model
+        self._k = np.array(constants)
+        self._cases: dict[tuple[tuple[int, ...], tuple[int, ...]], tuple] = {}
+        self._gains: dict[int, tuple[PdGains, np.ndarray]] = {}
+        self._no_v = np.zeros(3)
+
+    def _case(self, active: Sequence[int], passive: Sequence[int]) -> tuple | None:
+        key = (tuple(active), tuple(passive))
+        case = self._cases.get(key)
+        if case is None:
+            a, u = key
+            if not u and len(a) in (1, 2):
+                kind = kernels.CT_ACTIVE
+            elif len(a) == 1 and len(u) == 1:
+                kind = kernels.CT_ONE_PASSIVE
+            else:
+                kind = None
+            nc = len(u) or len(a)
+            case = self._cases[key] = (kind, np.array(a, dtype=np.int64), np.array(u, dtype=np.int64),
+                                       np.zeros(3 * nc), np.zeros(4 + 2 * nc), nc)
+        return case
+
+    def __call__(self, q: Sequence[float], qd: Sequence[float], *, active: Sequence[int],
+                 passive: Sequence[int], q_ref: Sequence[float], qd_ref: Sequence[float],
+                 qdd_ref: Sequence[float], gains: PdGains, v: Sequence[float] | None = None,
+                 coupling_floor: float = 0.0) -> ComputedTorque:
+        kind, a, u, ref, out, nc = self._case(active, passive)
+        if kind is None:
+            return computed_torque(self.model, q, qd, active=active, passive=passive, q_ref=q_ref, qd_ref=qd_ref,
+                                   qdd_ref=qdd_ref, gains=gains, v=v, coupling_floor=coupling_floor)
+        cached = self._gains.get(id(gains))
+        if cached is None or cached[0] is not gains:
+            cached = self._gains[id(gains)] = (gains, np.array(gains.Kp + gains.Kv, dtype=float))
+        ref[0:nc] = q_ref
+        ref[nc:2 * nc] = qd_ref
+        ref[2 * nc:3 * nc] = qdd_ref
+        has_v = v is not None
+        v_array = np.array(v, dtype=float) if has_v else self._no_v
+        if not kernels.computed_torque_3r(self._k, np.array(q, dtype=float), np.array(qd, dtype=float), kind,
+                                          a, u, ref, cached[1], v_array, has_v, float(coupling_floor), out):
+            raise ValueError("inertial coupling M_ua is singular (sigma_min = 0)")
+        values = out.tolist()
+        return ComputedTorque(values[0:3], values[3:3 + nc], values[3 + nc:3 + 2 * nc], bool(values[3 + 2 * nc]))

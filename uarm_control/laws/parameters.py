@@ -12,7 +12,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .. import seed000, seed001
+from .. import kernels, seed000, seed001
 from ..contract import (
     ALL_LAWS,
     CHEN_HINF,
@@ -65,6 +65,8 @@ CONTROLLER_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("state_timeout", 1.0, "fault (phase 255, zero torque, brakes requested) when no plant state "
                                         "arrives for this long while running (wall s)"),
     ParameterSpec("brake_answer_timeout", 10.0, "fault when a brake service call stays unanswered this long (wall s)"),
+    ParameterSpec("kernel", kernels.AUTO, "the APA law's computed torque and discrete controllers: compiled (numba), "
+                                          "python (the reference) or auto (compiled when numba imports)"),
     # -- law chen_hinf (seed 001) on a fully actuated model ------------------------------------
     ParameterSpec("model", UARM2, f"the controller's nominal model for {CHEN_HINF}: {', '.join(MODELS)}"),
     ParameterSpec("design_case", "", f"{CHEN_HINF}: case of a seed-001 design file (design --seed 001); "
@@ -218,10 +220,11 @@ def apa_experiment_from(values: Mapping[str, Any]) -> ApaExperiment:
     schedule = ApaSchedule(targets=tuple(targets), phase1_duration=values["phase1_duration"],
                            switch_time=values["switch_time"], phase2_end=values["phase2_end"],
                            final_time=values["final_time"], brake_settle_time=values["brake_settle_time"])
-    law = load_law(values["law"], values["design_file"], period, values["kv_phase1"])
+    kernel = str(values.get("kernel", kernels.AUTO))
+    law = load_law(values["law"], values["design_file"], period, values["kv_phase1"], kernel)
     # the APA experiment is seed 000's, on the UArm II: its nominal model is the controller's model
     return ApaExperiment(build_model(UARM2), law.gains, law.robust, schedule,
-                         coupling_floor=values["coupling_floor"], period=period)
+                         coupling_floor=values["coupling_floor"], period=period, kernel=kernel)
 
 
 def gated_disturbance_from(values: Mapping[str, Any], joint_names: Sequence[str]) -> GatedDisturbance:

@@ -14,7 +14,7 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from .. import seed000
+from .. import kernels, seed000
 from ..contract import APA_LAWS, COMPUTED_TORQUE
 from ..models.base import FloatArray
 from ..synthesis.design_file import (
@@ -46,8 +46,14 @@ class DiscreteControllerRunner:
     ``update(e)`` once per control period returns ``u[k]`` and advances the state (a
     :class:`RobustController`)."""
 
-    def __init__(self, controller: DiscreteController) -> None:
+    def __init__(self, controller: DiscreteController, kernel: str = kernels.AUTO) -> None:
         self.controller = controller
+        #: ``compiled`` (:func:`uarm_control.kernels.state_space_step`) or ``python``
+        #: (:meth:`DiscreteController.step`, numpy): the same sums, rounded in another order.
+        self.kernel = kernels.resolve_kernel(kernel)
+        if self.kernel == kernels.COMPILED:
+            self._matrices = tuple(np.ascontiguousarray(m, dtype=float)
+                                   for m in (controller.A, controller.B, controller.C, controller.D))
         self.x = controller.initial_state()
 
     def reset(self) -> None:
@@ -56,7 +62,15 @@ class DiscreteControllerRunner:
 
     def update(self, e: Sequence[float]) -> np.ndarray:
         """Controller output ``u[k]`` for the error sample ``e[k] = q_d − q`` (advances the state)."""
-        u, self.x = self.controller.step(self.x, e)
+        if self.kernel == kernels.PYTHON:
+            u, self.x = self.controller.step(self.x, e)
+            return u
+        A, B, C, D = self._matrices
+        y = np.array(e, dtype=float).reshape(D.shape[1])
+        u = np.empty(C.shape[0])
+        x = self.x.copy()  # a new array per step, as the reference makes (a caller may keep the old one)
+        kernels.state_space_step(A, B, C, D, x, y, u)
+        self.x = x
         return u
 
 
@@ -83,13 +97,15 @@ def default_gains(kv_phase1: float | None = None) -> dict[int, PdGains]:
     return {phase: PdGains.of(seed000.TABLE_2_KP[phase], kv[phase]) for phase in PHASES}
 
 
-def load_law(law: str, design_file: str, period: float, kv_phase1: float | None = None) -> LawSetup:
+def load_law(law: str, design_file: str, period: float, kv_phase1: float | None = None,
+             kernel: str = kernels.AUTO) -> LawSetup:
     """Gains and robust controllers of ``law``.
 
     The robust laws take the discrete controllers and the Kp, Kv they were designed for from
     the design file, which must have been discretized at the control period. ``ct`` takes its
     Kp, Kv from the design file too when one is given (the same gains as the robust laws),
-    else Table 2's defaults.
+    else Table 2's defaults. ``kernel`` selects how the discrete controllers run
+    (:class:`DiscreteControllerRunner`).
 
     Raises
     ------
@@ -114,5 +130,5 @@ def load_law(law: str, design_file: str, period: float, kv_phase1: float | None 
     for phase in PHASES:
         controller = load_discrete_controller(design_file, phase, law, dt=period)
         gains[phase] = PdGains.of(controller.Kp, controller.Kv)
-        robust[phase] = DiscreteControllerRunner(controller)
+        robust[phase] = DiscreteControllerRunner(controller, kernel)
     return LawSetup(gains, robust)

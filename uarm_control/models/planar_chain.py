@@ -136,6 +136,13 @@ class PlanarChain(RobotModel):
             self._k3 = (H[0, 0] + self.links[0].inertia, H[1, 1] + self.links[1].inertia,
                         H[2, 2] + self.links[2].inertia, H[0, 1], H[0, 2], H[1, 2])
 
+    def kernel_constants(self) -> list[float] | None:
+        """The constants of :meth:`_mass_bias_3r` for :mod:`uarm_control.kernels` (a11, a22, a33, h12,
+        h13, h23, gravity, h1, h2, h3, zero_angle), or ``None`` unless three links with relative angles."""
+        if not self._three_relative:
+            return None
+        return [*self._k3, self.gravity_acceleration, *self._h_list, self.zero_angle]
+
     # -- absolute-angle kernels -------------------------------------------------------------
     def _angles(self, q: ArrayLike) -> FloatArray:
         q = np.asarray(q, dtype=float)

@@ -8,6 +8,7 @@ from typing import Sequence
 import numpy as np
 
 from ..contract import UARM2
+from ..kernels import AUTO, KERNELS
 from ..models.base import FloatArray
 
 __all__ = ["DEFAULT_ENCODER_RESOLUTION", "RigConfig", "checked_vector", "per_joint", "parse_configuration"]
@@ -67,8 +68,13 @@ class RigConfig:
     #: Emergency stop when a joint's speed exceeds this (rad/s): a runaway, not a motion.
     max_velocity: float = 100.0
     brake_release_delay: float = 0.010
+    #: Implementation of the plant period: ``compiled`` (numba, :mod:`uarm_control.kernels`), ``python``
+    #: (the reference), ``auto`` (compiled when numba imports). Models without a kernel run in Python.
+    kernel: str = AUTO
 
     def __post_init__(self) -> None:
+        if self.kernel not in KERNELS:
+            raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {self.kernel!r}")
         if not (self.rate_hz > 0.0 and math.isfinite(self.rate_hz)):
             raise ValueError(f"rate_hz must be a positive number, got {self.rate_hz}")
         if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):

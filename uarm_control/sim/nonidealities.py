@@ -30,19 +30,34 @@ class EncoderNoise:
 
     def reset(self) -> None:
         self._rng = np.random.default_rng(self.seed)
+        self._array = np.zeros((0, self.n))
         self._block: list[list[float]] = []
         self._next = 0
+
+    def _refill(self) -> None:
+        if self._next == len(self._block):
+            self._array = self.sigma * self._rng.standard_normal((self.BLOCK, self.n))
+            self._block = self._array.tolist()
+            self._next = 0
 
     def sample(self) -> list[float]:
         """The noise of the next reading, one value per joint (rad)."""
         if self.sigma == 0.0:
             return [0.0] * self.n
-        if self._next == len(self._block):
-            self._block = (self.sigma * self._rng.standard_normal((self.BLOCK, self.n))).tolist()
-            self._next = 0
+        self._refill()
         row = self._block[self._next]
         self._next += 1
         return row
+
+    def peek(self) -> tuple[np.ndarray, int]:
+        """``(block, row)``: ``block[row]`` is what :meth:`sample` returns next (the compiled rig reads
+        it there; :meth:`skip` then consumes it). Only for ``sigma > 0``."""
+        self._refill()
+        return self._array, self._next
+
+    def skip(self) -> None:
+        """Consume the sample :meth:`peek` showed."""
+        self._next += 1
 
 
 def quantize(position: Sequence[float], resolution: float) -> list[float]:

@@ -18,6 +18,7 @@ from ..contract import (
     parameter_defaults,
     split_names,
 )
+from ..kernels import AUTO
 from ..models import build_model, default_payload
 from .actuator import EXTERNAL, MOTOR
 from .config import DEFAULT_ENCODER_RESOLUTION, RigConfig
@@ -90,6 +91,8 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
         ParameterSpec("gil_switch_interval", 0.0001,
                       "realtime: Python thread switch interval of the process (s), so the stepping thread "
                       "gets the interpreter back quickly"),
+        ParameterSpec("kernel", AUTO, "implementation of the plant period: compiled (numba), python (the reference) "
+                                      "or auto (compiled when numba imports); models without a kernel run in python"),
         ParameterSpec("wait_for_disturbance", True,
                       "lockstep: once stamped disturbances arrive, wait for the answer to each step"),
     ]
@@ -136,7 +139,8 @@ def rig_from(values: Mapping[str, Any]) -> RigSimulator:
         amplifier_deadzone=tuple(values["amplifier_deadzone"]), disturbance_input=str(values["disturbance_input"]),
         velocity_cutoff_hz=float(values["velocity_cutoff_hz"]),
         brake_engage_delay=float(values["brake_engage_delay"]),
-        brake_release_delay=float(values["brake_release_delay"]), max_velocity=float(values["max_velocity"]))
+        brake_release_delay=float(values["brake_release_delay"]), max_velocity=float(values["max_velocity"]),
+        kernel=str(values.get("kernel", AUTO)))
     return RigSimulator(config, configuration=values["configuration"],
                         brakes_engaged=split_names(values["brakes_engaged"]),
                         initial_positions=values["initial_positions"])

@@ -40,9 +40,11 @@ from typing import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import kernels
 from ..models import RobotModel, build_model, default_payload
 from ..models.base import FloatArray
 from .actuator import Drive, DriveSettings
+from .compiled import CompiledPeriod, supports
 from .config import RigConfig, checked_vector, parse_configuration, per_joint
 from .friction import StickSlipFriction
 from .nonidealities import EncoderNoise, VelocityEstimator, quantize
@@ -136,6 +138,12 @@ class RigSimulator:
         self._release_ticks = math.ceil(cfg.brake_release_delay / self.substep - 1e-9)
         #: Incremented whenever brakes engage or release, or the rig is reset.
         self.brake_revision = 0
+        #: The implementation of the period in effect: ``compiled`` (:mod:`uarm_control.kernels`) when
+        #: the setting allows it and the model has a kernel, else ``python`` (this module, the reference).
+        self.kernel = kernels.resolve_kernel(cfg.kernel)
+        if self.kernel == kernels.COMPILED and not supports(self):
+            self.kernel = kernels.PYTHON
+        self._compiled = CompiledPeriod(self) if self.kernel == kernels.COMPILED else None
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
@@ -160,6 +168,8 @@ class RigSimulator:
         self._update_free_set()
         self._sense()
         self._velocity.reset(self._measured_position)
+        if self._compiled is not None:
+            self._compiled.reset_velocity(self._measured_position)
         self._measured_velocity = list(self._qd) if not self.config.velocity_from_encoder else self._velocity.estimate
 
     @property
@@ -410,8 +420,11 @@ class RigSimulator:
         saved = (self._q, self._qd, self._tick, self.step_index, self._pending,
                  self.held.copy() if self._pending else None)
         try:
-            self._integrate(command, tau_d)
-            self._check_state()
+            if self._compiled is None:
+                self._integrate(command, tau_d)
+                self._check_state()
+            else:
+                self._compiled.advance(self, command, tau_d)
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
             self._q, self._qd, self._tick, self.step_index, self._pending, held = saved
             if held is not None:
@@ -475,6 +488,9 @@ class RigSimulator:
 
     def _sense(self) -> None:
         """Encoder reading and velocity estimate of the current true state."""
+        if self._compiled is not None:
+            self._compiled.sense(self)
+            return
         if self._noise.sigma:
             reading = [q + e for q, e in zip(self._q, self._noise.sample())]
         else:
