@@ -22,7 +22,7 @@ localhost_only()
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernels():
     """Load the numba kernels once before any test (compiling them into numba's on-disk cache on a
-    fresh clone, ≈ 8 s here), so node processes started by tests load them instead of each compiling."""
+    fresh clone, 8–10 s here), so node processes started by tests load them instead of each compiling."""
     kernels.warm_up()
 
 
