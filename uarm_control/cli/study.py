@@ -135,10 +135,22 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _seed001(args: argparse.Namespace, out: Path, jobs: int) -> int:
-    results = run_seed001(out, jobs=min(jobs, os.cpu_count() or 1), config=args.config,
-                          figures=not args.no_figures, log=lambda message: print(message, flush=True))
+def _run_seed(run, args: argparse.Namespace, out: Path, jobs: int) -> dict:
+    """Seed 001's or 004's study (``run``: ``run_seed001`` / ``run_seed004``), its log printed."""
+    results = run(out, jobs=min(jobs, os.cpu_count() or 1), config=args.config,
+                  figures=not args.no_figures, log=lambda message: print(message, flush=True))
     print()
+    return results
+
+
+def _wrote(out: Path, results: dict) -> None:
+    print(f"wrote {out / MARKER}, {out / 'design.json'}, {len(results['runs'])} bags in {out / 'bags'}"
+          + (f", {len(results['figures'])} figures in {out / 'figures'}" if results["figures"] else "")
+          + f" in {results['study']['wall_time_s']:.1f} s")
+
+
+def _seed001(args: argparse.Namespace, out: Path, jobs: int) -> int:
+    results = _run_seed(run_seed001, args, out, jobs)
     print("| case | model | gamma | R | rms error (rad) | max error (rad) | steady rms (rad) | peak torque (N·m) |"
           " E_tau (N·m·s) |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -149,16 +161,12 @@ def _seed001(args: argparse.Namespace, out: Path, jobs: int) -> int:
         weight = f"{R[0, 0]:g} I" if np.array_equal(R, R[0, 0] * np.eye(len(R))) else "(ω_z M_0(0))⁻¹"
         print(f"| {r['case']} | {r['model']} | {gamma} | {weight} | {r['rms_error_rad']:.4f} | "
               f"{r['max_abs_error_rad']:.3f} | {steady} | {r['peak_torque']:.1f} | {r['E_tau']:.1f} |")
-    print(f"wrote {out / MARKER}, {out / 'design.json'}, {len(results['runs'])} bags in {out / 'bags'}"
-          + (f", {len(results['figures'])} figures in {out / 'figures'}" if results["figures"] else "")
-          + f" in {results['study']['wall_time_s']:.1f} s")
+    _wrote(out, results)
     return 0
 
 
 def _seed004(args: argparse.Namespace, out: Path, jobs: int) -> int:
-    results = run_seed004(out, jobs=min(jobs, os.cpu_count() or 1), config=args.config,
-                          figures=not args.no_figures, log=lambda message: print(message, flush=True))
-    print()
+    results = _run_seed(run_seed004, args, out, jobs)
     print("| controller | order (full / exported) | gamma (full / exported) | mu_RS peak | mu_NP peak | mu_RP peak "
           "| 1/K(1) (rad per N·m) | solve (s) |")
     print("|---|---|---|---|---|---|---|---|")
@@ -174,9 +182,7 @@ def _seed004(args: argparse.Namespace, out: Path, jobs: int) -> int:
         print(f"| {r['method']} | {r['max_abs_arm_rad']:.3f} | {r['peak_torque']:.2f} | "
               f"{100 * r['high_stiffness_share_before']:.1f} % / {100 * r['high_stiffness_share_after']:.1f} % | "
               f"{r['mean_motor_rad']:.4f} |")
-    print(f"wrote {out / MARKER}, {out / 'design.json'}, {len(results['runs'])} bags in {out / 'bags'}"
-          + (f", {len(results['figures'])} figures in {out / 'figures'}" if results["figures"] else "")
-          + f" in {results['study']['wall_time_s']:.1f} s")
+    _wrote(out, results)
     return 0
 
 
