@@ -142,6 +142,8 @@ class BagTarget:
     case: RunCase
     position: np.ndarray
     effort: np.ndarray
+    indexes: tuple[float, float] | None = None
+    """The bag's own (E_τ, L2_deg) as scored, for the report (``None``: not reported)."""
     window: int = SMOOTHING_SAMPLES
     """Samples of the moving average the series are compared through."""
     noise: np.ndarray = field(init=False)
@@ -176,7 +178,14 @@ class BagObjective:
             ours = noise_statistic(run.position[:m])
             both = (ours > 0) & (target.noise > 0)
             noise = float(np.mean(np.log(ours[both] / target.noise[both]) ** 2)) if both.any() else 0.0
-            out.append({"bag": target.bag, "position": position, "effort": effort, "noise": noise})
+            record = {"bag": target.bag, "position": position, "effort": effort, "noise": noise,
+                      "targets": [{"metric": f"noise_rad[{j}]", "target": float(t), "ours": float(o),
+                                   "ratio": float(o / t) if t > 0 else None}
+                                  for j, (t, o) in enumerate(zip(target.noise, ours))]}
+            if target.indexes is not None:
+                for metric, t, o in zip(("E_tau", "L2_deg"), target.indexes, run_indexes(run)):
+                    record["targets"].append({"metric": metric, "target": t, "ours": o, "ratio": o / t if t else None})
+            out.append(record)
         return out
 
     def __call__(self, x: Sequence[float]) -> float:
