@@ -39,8 +39,12 @@ def test_fit_entries_name_parameters_and_joints():
 def test_the_noise_statistic_of_white_noise_is_sigma_root_six():
     rng = np.random.default_rng(1)
     x = 2e-4 * rng.standard_normal((200000, 1))
-    # second differences of white noise: variance 6 σ²; trimming the top 1 % keeps ≈ 0.94 of it
-    assert noise_statistic(x)[0] == pytest.approx(2e-4 * math.sqrt(6) * 0.94, rel=0.03)
+    # second differences of white noise are normal with variance 6 σ²; dropping the largest 1 % of
+    # |d| truncates at z = Φ⁻¹(0.995), leaving the variance factor 1 − 2 z φ(z) / 0.99
+    from scipy.stats import norm
+    z = norm.ppf(0.995)
+    kept = math.sqrt(1.0 - 2.0 * z * norm.pdf(z) / 0.99)
+    assert noise_statistic(x)[0] == pytest.approx(2e-4 * math.sqrt(6) * kept, rel=0.01)
 
 
 def test_a_rerun_scores_as_its_bag_does(tmp_path, domain_id):

@@ -81,7 +81,6 @@ def test_stribeck_curve_falls_from_static_to_coulomb():
 def test_the_passive_joint_has_friction_too():
     """Joint 1 swings passive joint 2 through the coupling; with a static level on joint 2 larger than
     the coupling torque, joint 2 does not move relative to link 1."""
-    free = _joint1_only(friction_coulomb=(0.0,))
     sticky = RigSimulator(RigConfig(**{**SINGLE, "friction_coulomb": (0.0, 0.5, 0.0), "friction_static": (0.0, 0.5, 0.0)}),
                           configuration="APA", brakes_engaged=["joint3"])
     loose = RigSimulator(RigConfig(**{**SINGLE, "friction_coulomb": (0.0,)}), configuration="APA", brakes_engaged=["joint3"])
@@ -89,7 +88,6 @@ def test_the_passive_joint_has_friction_too():
         for _ in range(300):
             sim.advance([0.2, 0.0, 0.0])
     assert sticky.q[1] == 0.0 and abs(loose.q[1]) > 1e-3
-    del free
 
 
 def test_the_same_noise_seed_gives_the_same_run_and_the_noise_has_its_standard_deviation():

@@ -162,6 +162,6 @@ def _compass(objective, x: np.ndarray, loss: float, fit: Sequence[FitParameter],
             x, loss = trials[k], float(losses[k])
         else:
             step = np.where(integer, 0.0, step / 2.0)   # integers: ±1 found nothing better
-            if np.all(step[~integer] < 1e-3) if (~integer).any() else True:
+            if np.all(step < 1e-3):  # (integer steps are 0 now)
                 break
     return x, loss, used

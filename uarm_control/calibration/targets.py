@@ -7,12 +7,10 @@ from typing import Any
 from .. import seed000
 from ..contract import (
     COMPUTED_TORQUE,
-    CONTROLLER_NODE,
-    DISTURBANCE_NODE,
     ROBUST_LAWS,
     SEED000_DISTURBANCE_PROFILES,
 )
-from ..harness.config import experiment_parameters, node_parameters
+from ..harness.config import experiment_parameters
 from ..recording.metadata import read_custom_data
 from ..scoring import load_run, score_run
 from ..scoring.bagdata import BagError, experiment_window
@@ -67,8 +65,5 @@ def bag_target(bag: Path | str, design_file: str | None = None, config: Path | N
         raise BagError(f"{bag}: design file {design} does not exist")
     run = experiment_window(load_run(bag))
     score = score_run(run)
-    parameters = experiment_parameters(law, profile, design, config)
-    controller = {**node_parameters(CONTROLLER_NODE, config), **parameters.controller}
-    disturbance = {**node_parameters(DISTURBANCE_NODE, config), **parameters.disturbance}
-    return BagTarget(str(bag), RunCase(law, profile, controller, disturbance), run.position, run.effort,
+    return BagTarget(str(bag), _case(law, profile, design, config), run.position, run.effort,
                      indexes=(score.E_tau, score.L2_deg))

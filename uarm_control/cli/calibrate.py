@@ -15,6 +15,7 @@ to the nodes in lockstep, in ``--workers`` processes.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -126,7 +127,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     result = fit_rig(objective, fit, base, options, progress=not args.no_progress) if fit else None
     if result is None:  # only the delay was asked for: it is measured, nothing is left to search
-        result = FitResult({}, dict(base), objective([]), objective([]), 1, 0, 0.0, "nothing to search")
+        loss = objective([])
+        result = FitResult({}, dict(base), loss, loss, 1, 0, 0.0, "nothing to search")
     result.parameters.update(measured)
     report = {"target": "bags" if args.bags else f"tables {args.tables}", "fit": [p.label for p in fit],
               "parameters": result.parameters, "loss": result.loss, "start_loss": result.start_loss,
@@ -160,7 +162,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _mean_abs_log(cells) -> float:
-    import math
     return sum(abs(math.log(c["ratio"])) for c in cells) / len(cells)
 
 

@@ -45,7 +45,8 @@ class FlexibleJointParameters:
         return (self.k_high - self.k_low) / 4.0
 
 
-def _breakpoints(p: FlexibleJointParameters) -> FloatArray:
+def spring_breakpoints(p: FlexibleJointParameters) -> FloatArray:
+    """The deflections iΨ/4, i = 1 … 4, where the spring's slope changes (rad)."""
     return p.Psi * np.array([0.25, 0.5, 0.75, 1.0])
 
 
@@ -56,20 +57,20 @@ def spring_torque(deflection: float, p: FlexibleJointParameters) -> float:
     case-by-case formula on every segment and is continuous at the breakpoints.
     """
     x = abs(deflection)
-    excess = np.maximum(0.0, x - _breakpoints(p))
+    excess = np.maximum(0.0, x - spring_breakpoints(p))
     return math.copysign(p.k_low * x + p.m_k * float(excess.sum()), deflection)
 
 
 def spring_energy(deflection: float, p: FlexibleJointParameters) -> float:
     """Potential energy :math:`\\int_0^{\\Delta} \\tau_s` of the spring (J)."""
     x = abs(deflection)
-    excess = np.maximum(0.0, x - _breakpoints(p))
+    excess = np.maximum(0.0, x - spring_breakpoints(p))
     return 0.5 * p.k_low * x * x + 0.5 * p.m_k * float(excess @ excess)
 
 
 def spring_stiffness(deflection: float, p: FlexibleJointParameters) -> float:
     """Local stiffness :math:`d\\tau_s/d\\Delta` (N·m/rad), between k_low and k_high."""
-    return p.k_low + p.m_k * float(np.count_nonzero(abs(deflection) > _breakpoints(p)))
+    return p.k_low + p.m_k * float(np.count_nonzero(abs(deflection) > spring_breakpoints(p)))
 
 
 class FlexibleJointModel(RobotModel):
@@ -84,7 +85,7 @@ class FlexibleJointModel(RobotModel):
         p = self.parameters
         self.default_torque_limit = (0.0, p.torque_limit)  # the arm side has no motor
         self._M = np.diag([p.J_a, p.J_m])
-        self._breaks = _breakpoints(p).tolist()
+        self._breaks = spring_breakpoints(p).tolist()
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
         return self._M.copy()

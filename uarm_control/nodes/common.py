@@ -236,6 +236,17 @@ def state_problem(msg: Any, joints: Sequence[str]) -> str | None:
     return None
 
 
+def read_state(data: bytes, joints: Sequence[str]) -> tuple[JointStateData | None, str | None]:
+    """A raw ``/joint_states`` message checked as a plant state for ``joints``: ``(state, None)``, or
+    ``(None, why)`` if it is malformed or not usable (:func:`state_problem`)."""
+    try:
+        msg = joint_state_from_bytes(data)
+    except MalformedMessage as error:
+        return None, str(error)
+    problem = state_problem(msg, joints)
+    return (None, problem) if problem is not None else (msg, None)
+
+
 def stamped_array(values: Sequence[float], stamp_ns: int | None = None,
                   reuse: Float64MultiArray | None = None) -> Float64MultiArray:
     """A ``/uarm/disturbance`` or ``/effort_controller/commands`` message; with ``stamp_ns`` it says

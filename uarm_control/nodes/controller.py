@@ -53,17 +53,16 @@ from ..sim.lockstep import (
     actuator_fault,
     requests_registered,
 )
-from ..wire import ArrayWriter, JointStateData, JointStateWriter, MalformedMessage
+from ..wire import ArrayWriter, JointStateData, JointStateWriter
 from .common import (
     LATCHED_QOS,
     LATEST_QOS,
     RELIABLE_QOS,
     ContractNode,
     declare_parameters,
-    joint_state_from_bytes,
     ns_from_stamp,
+    read_state,
     run_node,
-    state_problem,
 )
 
 NODE_NAME = CONTROLLER_NODE
@@ -140,11 +139,7 @@ class ControllerNode(ContractNode):
         self._publish_phase(Phase.IDLE)
 
     def _on_state(self, data: bytes) -> None:
-        try:
-            msg = joint_state_from_bytes(data)
-            problem = state_problem(msg, self.experiment.joints)  # before the gate: junk never moves it
-        except MalformedMessage as error:
-            problem = str(error)
+        msg, problem = read_state(data, self.experiment.joints)  # before the gate: junk never moves it
         if problem is not None:
             self.rejected_states += 1
             self.get_logger().error(f"{JOINT_STATES} message ignored: {problem}", throttle_duration_sec=1.0)

@@ -22,16 +22,15 @@ from ..laws.parameters import (
 )
 from ..models import known_joint_names
 from ..sim.lockstep import StampGate
-from ..wire import ArrayWriter, MalformedMessage
+from ..wire import ArrayWriter
 from .common import (
     LATEST_QOS,
     RELIABLE_QOS,
     ContractNode,
     declare_parameters,
-    joint_state_from_bytes,
     ns_from_stamp,
+    read_state,
     run_node,
-    state_problem,
 )
 
 NODE_NAME = DISTURBANCE_NODE
@@ -84,11 +83,7 @@ class DisturbanceNode(ContractNode):
         return values
 
     def _on_state(self, data: bytes) -> None:
-        try:
-            msg = joint_state_from_bytes(data)
-            problem = state_problem(msg, self.disturbance.joints)  # before the gate: junk never moves it
-        except MalformedMessage as error:
-            problem = str(error)
+        msg, problem = read_state(data, self.disturbance.joints)  # before the gate: junk never moves it
         if problem is not None:
             self.get_logger().error(f"{JOINT_STATES} message ignored: {problem}", throttle_duration_sec=1.0)
             return

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..models.flexible_joint import FlexibleJointParameters
+from ..models.flexible_joint import FlexibleJointParameters, spring_breakpoints
 from .bagdata import BagError, RunData
 
 __all__ = ["FlexibleJointScore", "spring_segments", "score_flexible_joint"]
@@ -21,8 +21,7 @@ ARM, MOTOR = 0, 1
 
 def spring_segments(deflection: np.ndarray, p: FlexibleJointParameters | None = None) -> np.ndarray:
     """The spring segment (0 … 4) of each ``Δq`` sample: how many of the breakpoints iΨ/4 it exceeds."""
-    p = FlexibleJointParameters() if p is None else p
-    breaks = p.Psi * np.array([0.25, 0.5, 0.75, 1.0])
+    breaks = spring_breakpoints(FlexibleJointParameters() if p is None else p)
     return np.count_nonzero(np.abs(np.asarray(deflection, float))[:, None] > breaks[None, :], axis=1)
 
 

@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from ..atomic import save_figure
 from ..contract import DISTURBANCE
-from ..models.flexible_joint import FlexibleJointParameters
+from ..models.flexible_joint import FlexibleJointParameters, spring_breakpoints
 from .bagdata import RunData
 from .flexible_joint import ARM, MOTOR
 
@@ -35,9 +35,10 @@ def plot_flexible_joint_runs(runs: Mapping[str, RunData], path: Path | str, titl
         axes[1].plot(t, run.position[:, MOTOR], lw=0.9, ls="--", color=line.get_color(), label=f"{label}: q_m")
         axes[2].plot(t, run.effort[:, MOTOR], lw=0.7, label=label)
         axes[3].plot(t, run.position[:, MOTOR] - run.position[:, ARM], lw=0.7, label=label)
-    for i in (1, 2, 3, 4):
+    breaks = spring_breakpoints(p)
+    for i, level in enumerate(breaks):
         for sign in (1.0, -1.0):
-            axes[3].axhline(sign * i * p.Psi / 4.0, color="0.6" if i < 4 else "0.2", lw=0.6, ls=":")
+            axes[3].axhline(sign * level, color="0.6" if i < len(breaks) - 1 else "0.2", lw=0.6, ls=":")
     axes[2].axhline(p.torque_limit, color="0.3", lw=0.6, ls=":")
     axes[2].axhline(-p.torque_limit, color="0.3", lw=0.6, ls=":")
     labels = [("w_a (N·m)", f"(a) disturbance on the arm, as recorded on {DISTURBANCE}"),

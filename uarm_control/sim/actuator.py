@@ -74,6 +74,7 @@ class Drive:
         self._limit = list(settings.torque_limit)
         self._deadzone = list(settings.deadzone) or [0.0] * n
         self._motor_disturbance = settings.disturbance_input == MOTOR
+        self._ideal = settings.command_delay == 0 and settings.time_constant == 0.0 and not any(self._deadzone)
         T = settings.time_constant
         if T > 0.0:
             self._decay = math.exp(-substep / T)
@@ -90,8 +91,7 @@ class Drive:
     @property
     def ideal(self) -> bool:
         """No delay, no lag, no deadzone: the torque is the saturated command, constant over a period."""
-        s = self.settings
-        return s.command_delay == 0 and s.time_constant == 0.0 and not any(self._deadzone)
+        return self._ideal
 
     def reset(self) -> None:
         self._queue: deque[list[float]] = deque([[0.0] * self.n for _ in range(self.settings.command_delay)])

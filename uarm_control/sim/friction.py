@@ -23,9 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
 
-import numpy as np
 
 __all__ = ["StickSlipFriction"]
 
@@ -81,8 +79,3 @@ class StickSlipFriction:
         fc, fs = self.coulomb[joint], self.static[joint]
         level = fc + (fs - fc) * math.exp(-(velocity / self.stribeck_velocity) ** 2) if fs > fc else fc
         return direction * level + self.viscous[joint] * velocity
-
-    def torque(self, velocity: Sequence[float]) -> np.ndarray:
-        """Friction of every joint sliding at ``velocity`` (0 at rest: there the holding torque is a
-        constraint force, see the module docstring); for plots and tests."""
-        return np.array([self.sliding_torque(i, float(v), float(np.sign(v))) for i, v in enumerate(velocity)])
