@@ -44,6 +44,26 @@ def test_uarm2_mass_matrix_matches_first_principles(payload):
         assert np.allclose(model.mass_matrix(q), ref.mass_matrix(q), rtol=1e-8, atol=1e-10)
 
 
+def test_scaled_links_match_first_principles_of_the_scaled_arm():
+    """A true arm with other link masses and inertias (the sweep's perturbed rig), payload on top:
+    the reference is built from the scaled Table 1 numbers directly, the payload a separate point mass."""
+    from reference_dynamics import UARM2_TABLE_1, ReferenceArm
+    mass_scale, inertia_scale, payload = (1.1, 0.92, 1.05), (0.8, 1.2, 1.15), 0.3
+    links = [(m * a, inertia * b, length, com)
+             for (m, inertia, length, com), a, b in zip(UARM2_TABLE_1, mass_scale, inertia_scale)]
+    ref = ReferenceArm(links, relative=True, tip_mass=payload)
+    model = build_model("uarm2", payload_mass=payload, link_mass_scale=mass_scale, link_inertia_scale=inertia_scale)
+    for q, qd in random_states(3, 30):
+        assert np.allclose(model.mass_matrix(q), ref.mass_matrix(q), rtol=1e-8, atol=1e-10)
+        assert np.allclose(model.coriolis_vector(q, qd), ref.coriolis_vector(q, qd), rtol=1e-6, atol=1e-7)
+    nominal = build_model("uarm2", link_mass_scale=(1.0, 1.0, 1.0), link_inertia_scale=None)
+    assert np.array_equal(nominal.mass_matrix(np.ones(3)), build_model("uarm2").mass_matrix(np.ones(3)))
+    with pytest.raises(ValueError, match="3 positive"):
+        build_model("uarm2", link_mass_scale=(1.0, -1.0, 1.0))
+    with pytest.raises(ValueError, match="no links to scale"):
+        build_model("flexible_joint", link_inertia_scale=(1.2,))
+
+
 def test_uarm2_mass_matrix_textbook_entries():
     """At q = 0 the arm is straight: M_33 = I_3 + m_3 lc_3^2 and M_11 = the inertia about joint 1."""
     M = build_model("uarm2").mass_matrix(np.zeros(3))

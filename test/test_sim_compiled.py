@@ -32,7 +32,8 @@ def _random_config(rng: np.random.Generator) -> dict:
         encoder_noise=float(rng.choice([0.0, 2e-4])), noise_seed=int(rng.integers(0, 100)),
         substeps=int(rng.integers(1, 4)), velocity_cutoff_hz=float(rng.choice([0.0, 100.0])),
         brake_engage_delay=float(rng.choice([0.0, 0.0015, 0.003])), brake_release_delay=float(rng.choice([0.0, 0.002])),
-        gravity=0.0)
+        gravity=0.0, payload_mass=float(rng.uniform(0.0, 0.6)),  # the sweep's perturbed arms
+        link_mass_scale=tuple(rng.uniform(0.8, 1.2, 3)), link_inertia_scale=tuple(rng.uniform(0.7, 1.3, 3)))
 
 
 def _compare(a: RigSimulator, b: RigSimulator) -> float:

@@ -5,16 +5,16 @@ parameter) to a model instance, nominal or with the plant's model mismatch.
 """
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Sequence
 
 from ..contract import CHEN2LINK, FLEXIBLE_JOINT, UARM2
 from . import chen2link, flexible_joint, uarm2
 from .base import FloatArray, RobotModel
 from .partition import PartitionedDynamics, partition_terms, partitioned_dynamics
-from .planar_chain import LinkParameters, PlanarChain, with_tip_payload
+from .planar_chain import LinkParameters, PlanarChain, scaled_links, with_tip_payload
 
 __all__ = [
-    "FloatArray", "RobotModel", "PlanarChain", "LinkParameters", "with_tip_payload",
+    "FloatArray", "RobotModel", "PlanarChain", "LinkParameters", "scaled_links", "with_tip_payload",
     "PartitionedDynamics", "partition_terms", "partitioned_dynamics",
     "MODEL_NAMES", "build_model", "default_payload", "known_joint_names",
 ]
@@ -42,7 +42,9 @@ def _check_name(name: str) -> None:
         raise ValueError(f"unknown model {name!r}; known models: {', '.join(MODEL_NAMES)}")
 
 
-def build_model(name: str, *, payload_mass: float = 0.0, gravity: float | None = None) -> RobotModel:
+def build_model(name: str, *, payload_mass: float = 0.0, gravity: float | None = None,
+                link_mass_scale: Sequence[float] | None = None,
+                link_inertia_scale: Sequence[float] | None = None) -> RobotModel:
     """Instantiate model ``name``.
 
     Parameters
@@ -55,18 +57,28 @@ def build_model(name: str, *, payload_mass: float = 0.0, gravity: float | None =
     gravity:
         Override of the model's gravitational acceleration (m/s²); ``None`` keeps its default
         (0 for the horizontal UArm II, 9.8 for seed 001's vertical arm).
+    link_mass_scale, link_inertia_scale:
+        One factor per link on its nominal mass and central inertia (a true arm that differs
+        from the nominal one, :func:`~.planar_chain.scaled_links`); ``None`` keeps them. Not
+        defined for ``flexible_joint``.
     """
     _check_name(name)
+    scales = {"link_mass_scale": link_mass_scale, "link_inertia_scale": link_inertia_scale}
     builders: dict[str, Callable[[], RobotModel]] = {
-        UARM2: lambda: uarm2.uarm2_model(payload_mass=payload_mass, gravity=0.0 if gravity is None else gravity),
+        UARM2: lambda: uarm2.uarm2_model(payload_mass=payload_mass, gravity=0.0 if gravity is None else gravity,
+                                         **scales),
         CHEN2LINK: lambda: chen2link.chen2link_model(
-            payload_mass=payload_mass, gravity=chen2link.GRAVITY if gravity is None else gravity),
-        FLEXIBLE_JOINT: lambda: _flexible(payload_mass, gravity),
+            payload_mass=payload_mass, gravity=chen2link.GRAVITY if gravity is None else gravity, **scales),
+        FLEXIBLE_JOINT: lambda: _flexible(payload_mass, gravity, **scales),
     }
     return builders[name]()
 
 
-def _flexible(payload_mass: float, gravity: float | None) -> RobotModel:
+def _flexible(payload_mass: float, gravity: float | None, *, link_mass_scale: Sequence[float] | None,
+              link_inertia_scale: Sequence[float] | None) -> RobotModel:
+    for name, scale in (("link_mass_scale", link_mass_scale), ("link_inertia_scale", link_inertia_scale)):
+        if scale is not None and any(float(v) != 1.0 for v in scale):
+            raise ValueError(f"the flexible joint model has no links to scale; use {name} = 1")
     if payload_mass != 0.0:
         raise ValueError("the flexible joint model has no tip payload; use payload_mass = 0")
     if gravity not in (None, 0.0):

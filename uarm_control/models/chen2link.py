@@ -14,10 +14,11 @@ Nominal load m_2 = 10 kg; the seed's perturbed plant carries 5 kg (a -5 kg tip p
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 from .. import seed001
 from ..contract import CHEN2LINK_JOINTS
-from .planar_chain import LinkParameters, PlanarChain, with_tip_payload
+from .planar_chain import LinkParameters, PlanarChain, scaled_links, with_tip_payload
 
 #: Seed 001, section 4 (:data:`uarm_control.seed001.LINKS`).
 NOMINAL_LINKS = tuple(LinkParameters(mass=m, inertia=inertia, length=length, com=com)
@@ -30,10 +31,13 @@ DEFAULT_PAYLOAD = seed001.LOAD_CHANGE
 TORQUE_LIMIT = (1000.0, 1000.0)
 
 
-def chen2link_model(*, payload_mass: float = 0.0, gravity: float = GRAVITY) -> PlanarChain:
-    """Seed 001's two-link arm; ``payload_mass`` changes the tip load m_2."""
+def chen2link_model(*, payload_mass: float = 0.0, gravity: float = GRAVITY,
+                    link_mass_scale: Sequence[float] | None = None,
+                    link_inertia_scale: Sequence[float] | None = None) -> PlanarChain:
+    """Seed 001's two-link arm; ``payload_mass`` changes the tip load m_2, the scales the links'
+    masses and inertias (:func:`~.planar_chain.scaled_links`)."""
     return PlanarChain(
-        with_tip_payload(NOMINAL_LINKS, payload_mass),
+        with_tip_payload(scaled_links(NOMINAL_LINKS, link_mass_scale, link_inertia_scale), payload_mass),
         JOINT_NAMES,
         gravity=gravity,
         relative_angles=False,

@@ -50,6 +50,25 @@ class LinkParameters:
             raise ValueError(f"link parameters must have mass > 0, inertia >= 0, length >= 0: {self}")
 
 
+def scaled_links(links: Sequence[LinkParameters], mass_scale: Sequence[float] | None = None,
+                 inertia_scale: Sequence[float] | None = None) -> tuple[LinkParameters, ...]:
+    """Return ``links`` with each link's mass m_i and central inertia I_i multiplied by its factor
+    (lengths and centres of mass kept): a true arm whose inertial parameters differ from the
+    nominal ones. ``None`` keeps a quantity; otherwise one positive factor per link."""
+    links = tuple(links)
+    factors = {}
+    for name, scale in (("mass", mass_scale), ("inertia", inertia_scale)):
+        if scale is None:
+            continue
+        values = [float(v) for v in scale]
+        if len(values) != len(links) or not all(v > 0.0 and math.isfinite(v) for v in values):
+            raise ValueError(f"link {name} scale needs {len(links)} positive finite factors, got {list(scale)}")
+        factors[name] = values
+    return tuple(replace(link, mass=link.mass * factors.get("mass", [1.0] * len(links))[i],
+                         inertia=link.inertia * factors.get("inertia", [1.0] * len(links))[i])
+                 for i, link in enumerate(links))
+
+
 def with_tip_payload(links: Sequence[LinkParameters], payload_mass: float) -> tuple[LinkParameters, ...]:
     """Return ``links`` with a point mass added (or, if negative, removed) at the last link's tip.
 

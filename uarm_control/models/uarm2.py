@@ -7,7 +7,9 @@ from __future__ import annotations
 
 from .. import seed000
 from ..contract import UARM_JOINTS
-from .planar_chain import LinkParameters, PlanarChain, with_tip_payload
+from typing import Sequence
+
+from .planar_chain import LinkParameters, PlanarChain, scaled_links, with_tip_payload
 
 #: Seed 000, Table 1 (:data:`uarm_control.seed000.TABLE_1`), base to tip.
 TABLE_1 = tuple(LinkParameters(mass=m, inertia=inertia, length=length, com=com)
@@ -21,7 +23,8 @@ DEFAULT_PAYLOAD = 0.05
 RIG_FRICTION = (0.001, 0.002)
 
 
-def uarm2_model(*, payload_mass: float = 0.0, gravity: float = 0.0) -> PlanarChain:
+def uarm2_model(*, payload_mass: float = 0.0, gravity: float = 0.0, link_mass_scale: Sequence[float] | None = None,
+                link_inertia_scale: Sequence[float] | None = None) -> PlanarChain:
     """UArm II with Table 1 parameters plus an optional tip payload.
 
     Parameters
@@ -30,9 +33,11 @@ def uarm2_model(*, payload_mass: float = 0.0, gravity: float = 0.0) -> PlanarCha
         Point mass (kg) at the tip of link 3, unknown to a controller using the nominal model.
     gravity:
         Gravitational acceleration (m/s²) in the plane of motion; 0 for the horizontal rig.
+    link_mass_scale, link_inertia_scale:
+        Factors on Table 1's m_i and I_i of a true arm (:func:`scaled_links`); ``None``: Table 1's.
     """
     return PlanarChain(
-        with_tip_payload(TABLE_1, payload_mass),
+        with_tip_payload(scaled_links(TABLE_1, link_mass_scale, link_inertia_scale), payload_mass),
         JOINT_NAMES,
         gravity=gravity,
         relative_angles=True,

@@ -46,6 +46,9 @@ class RigConfig:
     ideal: bool = False
     gravity: float | None = None
     payload_mass: float | None = None
+    #: Factors on the model's link masses and central inertias (one per link; ``None``: nominal).
+    link_mass_scale: tuple[float, ...] | None = None
+    link_inertia_scale: tuple[float, ...] | None = None
     friction_viscous: tuple[float, ...] | None = None
     friction_coulomb: tuple[float, ...] | None = None
     #: Break-away level per joint (N·m); below friction_coulomb: no Stribeck excess. ``None``: none.
@@ -96,7 +99,7 @@ class RigConfig:
         """This configuration with the non-idealities removed if ``ideal`` is set."""
         if not self.ideal:
             return self
-        return replace(self, payload_mass=0.0, friction_viscous=(0.0,), friction_coulomb=(0.0,),
+        return replace(self, payload_mass=0.0, link_mass_scale=None, link_inertia_scale=None, friction_viscous=(0.0,), friction_coulomb=(0.0,),
                        friction_static=(0.0,), torque_limit=(math.inf,), encoder_resolution=0.0,
                        encoder_noise=0.0, velocity_cutoff_hz=0.0, velocity_from_encoder=False,
                        command_delay=0, actuator_time_constant=0.0, amplifier_deadzone=(0.0,),

@@ -53,6 +53,10 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
                       "gravitational acceleration in the plane of motion (m/s^2); 0 for the horizontal UArm II"),
         ParameterSpec("payload_mass", default_payload(model_name),
                       "unknown tip payload of the true plant (kg): the model mismatch"),
+        ParameterSpec("link_mass_scale", [1.0] * n,
+                      "true link masses over the model's (one factor per link; the controllers keep the model's)"),
+        ParameterSpec("link_inertia_scale", [1.0] * n,
+                      "true link central inertias over the model's (one factor per link)"),
         ParameterSpec("friction_viscous", [model.rig_friction[0]] * n,
                       "viscous friction per joint (N m s/rad)"),
         ParameterSpec("friction_coulomb", [model.rig_friction[1]] * n,
@@ -109,6 +113,13 @@ def _whole(value: Any, name: str) -> int:
     return int(value)
 
 
+def _unless_nominal(scale: Any) -> tuple[float, ...] | None:
+    """A link scale as the rig takes it: ``None`` when absent or all ones (the nominal links)."""
+    if scale is None or all(float(v) == 1.0 for v in scale):
+        return None
+    return tuple(float(v) for v in scale)
+
+
 def rig_from(values: Mapping[str, Any]) -> RigSimulator:
     """The rig of the plant parameters ``values`` (``model`` and every :func:`plant_parameter_specs` name).
 
@@ -129,6 +140,8 @@ def rig_from(values: Mapping[str, Any]) -> RigSimulator:
     config = RigConfig(
         model=model_name, rate_hz=float(values["rate_hz"]), substeps=int(values["substeps"]),
         ideal=bool(values["ideal"]), gravity=float(values["gravity"]), payload_mass=float(values["payload_mass"]),
+        link_mass_scale=_unless_nominal(values.get("link_mass_scale")),
+        link_inertia_scale=_unless_nominal(values.get("link_inertia_scale")),
         friction_viscous=tuple(values["friction_viscous"]), friction_coulomb=tuple(values["friction_coulomb"]),
         friction_static=tuple(values["friction_static"]),
         friction_stribeck_velocity=float(values["friction_stribeck_velocity"]),

@@ -95,7 +95,8 @@ class RigSimulator:
         self.config = cfg = self.requested_config.effective()
         if model is None:
             payload = default_payload(cfg.model) if cfg.payload_mass is None else cfg.payload_mass
-            model = build_model(cfg.model, payload_mass=payload, gravity=cfg.gravity)
+            model = build_model(cfg.model, payload_mass=payload, gravity=cfg.gravity,
+                                link_mass_scale=cfg.link_mass_scale, link_inertia_scale=cfg.link_inertia_scale)
         self.model: RobotModel = model
         n = self.n = self.model.n
         self.joint_names = self.model.joint_names
