@@ -34,6 +34,7 @@ setup(
             f"score = {PACKAGE}.cli.score:main",
             f"study = {PACKAGE}.cli.study:main",
             f"calibrate = {PACKAGE}.cli.calibrate:main",
+            f"sweep = {PACKAGE}.cli.sweep:main",
         ],
     },
 )

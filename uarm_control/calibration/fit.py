@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -25,6 +24,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from scipy.optimize import differential_evolution
 
+from ..progress import ProgressBar
 from .objective import candidate_plant
 from .space import FitParameter
 
@@ -59,24 +59,16 @@ class FitResult:
     stopped_by: str
 
 
-class Progress:
-    """A one-line progress bar on stderr (a line per generation when stderr is not a terminal)."""
+class Progress(ProgressBar):
+    """The evaluations' progress bar with the best loss so far."""
 
     def __init__(self, total: int, enabled: bool = True) -> None:
-        self.total, self.done, self.enabled, self.best = total, 0, enabled, math.inf
-        self.t0 = time.perf_counter()
+        super().__init__(total, "evaluations", enabled=enabled)
+        self.best = math.inf
 
-    def update(self, count: int, losses: Sequence[float]) -> None:
-        self.done += count
+    def update(self, count: int, losses: Sequence[float]) -> None:  # type: ignore[override]
         self.best = min([self.best, *losses])
-        if not self.enabled:
-            return
-        share = min(1.0, self.done / max(1, self.total))
-        text = (f"[{'#' * int(30 * share)}{'.' * (30 - int(30 * share))}] {self.done}/{self.total} evaluations, "
-                f"best loss {self.best:.4g}, {time.perf_counter() - self.t0:.0f} s")
-        end = "\r" if sys.stderr.isatty() else "\n"
-        sys.stderr.write(text + end)
-        sys.stderr.flush()
+        super().update(count, f"best loss {self.best:.4g}")
 
 
 def _population(dims: int, workers: int) -> int:
@@ -125,8 +117,7 @@ def fit_rig(objective: Callable[[Sequence[float]], float], fit: Sequence[FitPara
             best_x, best_loss, used = _compass(objective, best_x, best_loss, fit, mapper, options.refine_evaluations,
                                                lambda: time.perf_counter() - t0 > options.time_limit_s)
             evaluations += used
-    if progress:
-        sys.stderr.write("\n")
+    bar.close()
     plant = candidate_plant(base_plant, fit, best_x)
     parameters = {p.label: {"fitted": p.from_unit(float(x)), "start": p.current(base_plant),
                             "bounds": [p.lower, p.upper], "scale": p.scale} for p, x in zip(fit, best_x)}

@@ -13,10 +13,18 @@ final_error_deg, failed, failure, worker, wall_s}``:
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+import hashlib
+import json
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from ..atomic import atomic_write_text
 
 __all__ = ["RUN_FIELDS", "FAILURE_KINDS", "TARGET", "TORQUE_LIMIT", "FAULT", "TARGET_TOLERANCE_DEG",
-           "run_key", "failure_kinds"]
+           "RESULTS_FILE", "SweepMismatch", "run_key", "failure_kinds", "digest", "load_results", "save_results"]
+
+#: The sweep's results file in its output folder.
+RESULTS_FILE = "results.json"
 
 RUN_FIELDS = ("sample", "law", "disturbance", "params", "E_tau", "L2_deg", "L2_sq_deg", "final_error_deg",
               "failed", "failure", "worker", "wall_s")
@@ -35,3 +43,44 @@ def failure_kinds(record: Mapping[str, Any]) -> list[str]:
     """The kinds (:data:`FAILURE_KINDS`) of the reasons in ``record["failure"]``."""
     text = str(record.get("failure") or "")
     return [part.split(":", 1)[0].strip() for part in text.split(";") if part.strip()]
+
+
+def digest(value: Any) -> str:
+    """SHA-256 of ``value``'s canonical JSON (what a sweep's identity compares)."""
+    return hashlib.sha256(json.dumps(value, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+class SweepMismatch(ValueError):
+    """The output folder holds another sweep's results (other seed, rig, model or nodes' settings)."""
+
+
+def load_results(path: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """``(sweep header, runs)`` of a results file; ``({}, [])`` if there is none.
+
+    Raises
+    ------
+    ValueError
+        The file is not a sweep's results file (it is left as it is).
+    """
+    if not path.is_file():
+        return {}, []
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        header, runs = data["sweep"], data["runs"]
+        for record in runs:
+            run_key(record)
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
+        raise ValueError(f"{path} is not a sweep's results file ({type(error).__name__}: {error}); "
+                         "choose another --output") from None
+    return dict(header), list(runs)
+
+
+def save_results(path: Path, header: Mapping[str, Any], runs: Sequence[Mapping[str, Any]],
+                 order: Sequence[tuple[int, str, str]] | None = None) -> None:
+    """Write the results file atomically (a reader, or a sweep killed meanwhile, sees the old file
+    or the new one, never a part): ``{"sweep": header, "runs": runs}``, runs sorted by ``order``'s
+    rank of their key (else by key)."""
+    rank = {key: i for i, key in enumerate(order)} if order is not None else {}
+    ordered = sorted(runs, key=lambda r: (rank.get(run_key(r), len(rank)), run_key(r)))
+    text = json.dumps({"sweep": dict(header), "runs": ordered}, indent=1, allow_nan=False)
+    atomic_write_text(path, text + "\n")

@@ -91,13 +91,16 @@ def recorder_factory(bag: Path | str, *, storage: str = "sqlite3", controller: s
 
 def run_experiment(spec: RunSpec, *, domain_id: int,
                    extra_nodes: Sequence[Callable[[Context], Node]] = (),
-                   on_progress: Callable[[float], None] | None = None, quiet: bool = False) -> RunOutcome:
+                   on_progress: Callable[[float], None] | None = None, quiet: bool = False,
+                   raise_on_fault: bool = True) -> RunOutcome:
     """Run one lockstep APA experiment to its end and return the outcome.
 
     ``extra_nodes`` are factories called with the run's context before the controller starts
     (e.g. :func:`recorder_factory`), so they see every message. ``on_progress(plant_time)`` is
     called now and then. ``quiet`` keeps the nodes' informational log lines out of the terminal
-    (warnings and errors still show). Raises ``RuntimeError`` on a fault or a timeout.
+    (warnings and errors still show). Raises ``RuntimeError`` on a timeout, and on a fault unless
+    ``raise_on_fault`` is false (then the outcome's ``final_phase`` is ``Phase.FAULT`` and
+    ``fault_reason`` says why).
     """
     if quiet:
         for name in (PLANT_NODE, PLANT_SERVICES_NODE, CONTROLLER_NODE, DISTURBANCE_NODE, RECORDER_NODE):
@@ -139,7 +142,7 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
             executor.spin_once(timeout_sec=0.01)
         outcome = RunOutcome(spec, int(controller.experiment.phase), plant.sim.time, plant.steps_taken,
                              time.monotonic() - wall0, plant.sim.q.tolist(), controller.experiment.fault_reason)
-        if outcome.final_phase == Phase.FAULT:
+        if outcome.final_phase == Phase.FAULT and raise_on_fault:
             raise RuntimeError(f"run {spec.label} faulted: {outcome.fault_reason}")
         return outcome
     finally:

@@ -1,6 +1,4 @@
-"""Thefrom ..contract import H2, H2HINF, MU, UARM_JOINTS
-from .lti import SS, lft_lower
- design file of ``INTERFACES.md`` (``design --json PATH``): writer, reader, typed loader.
+"""The design file of ``INTERFACES.md`` (``design --json PATH``): writer, reader, typed loader.
 
 Layout (JSON, matrices as nested lists, row-major)::
 
@@ -37,18 +35,18 @@ import json
 import math
 import os
 import platform
-import tempfile
 from dataclasses import asdict, dataclass, field
 from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_write_text
 from ..contract import H2, H2HINF, MU, UARM_JOINTS
 from .lti import SS, lft_lower
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SIGN_CONVENTION", "DesignFileError",
-           "design_to_dict", "write_design_file", "read_design_file", "validate_design",
+           "design_to_dict", "design_file_text", "write_design_file", "read_design_file", "validate_design",
            "DiscreteController", "load_discrete_controller",
            "available_controllers", "CONTRACT_METHOD_KEYS", "PHASE_JOINTS"]
 
@@ -209,32 +207,21 @@ def design_to_dict(designs: dict, opts, total_seconds: float | None = None) -> d
     return _clean(out)
 
 
+def design_file_text(data: dict) -> str:
+    """The design file's text of ``data`` (see :func:`design_to_dict`), validated first."""
+    validate_design(data)
+    return json.dumps(data, indent=1, allow_nan=False) + "\n"
+
+
 def write_design_file(path: str | os.PathLike, data: dict) -> Path:
-    """Write ``data`` (see :func:`design_to_dict`) atomically: temp file + ``os.replace``.
+    """Write ``data`` (see :func:`design_to_dict`) atomically (:func:`~uarm_control.atomic.atomic_write_text`).
 
     A reader never sees a half-written file; on any error the previous file is untouched.
     """
-    validate_design(data)
     path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    directory.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=1, allow_nan=False)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    text = design_file_text(data)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, text)
     return path
 
 

@@ -1,0 +1,111 @@
+"""The sweep on Dask distributed: a cluster (a ``LocalCluster`` or an existing scheduler), one task
+per run, results handed back as they finish.
+
+Every worker runs its tasks with one thread, in its own process: a ``LocalCluster``'s worker
+processes are started by their nannies with ``multiprocessing``'s *spawn* method (Dask's default,
+``distributed.worker.multiprocessing-method``), so no process that holds DDS threads is ever
+forked, and a run needs no child process of its own (Dask's worker processes are daemonic and
+could not start one without ``distributed.worker.daemon: false``). Each task claims a ROS domain
+of its own for its nodes (``harness.domain``: a lock file per domain id on each machine), so
+concurrent runs on one machine never see each other's topics. On an existing cluster start the
+workers with ``dask worker ADDRESS --nthreads 1`` (several threads would only take turns:
+``task`` holds a lock per process).
+"""
+from __future__ import annotations
+
+import logging
+import os
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Iterator
+
+from distributed import Client, LocalCluster, as_completed, get_worker
+
+from .task import SweepRun, run_sweep_task
+
+__all__ = ["Cluster", "open_cluster", "run_on_cluster", "RunError"]
+
+#: Environment of the local workers: one BLAS thread each (the cores are the workers').
+WORKER_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+                      "NUMBA_NUM_THREADS": "1"}
+
+
+@dataclass
+class Cluster:
+    """A connected client and, for a local cluster, the cluster it started."""
+
+    client: Client
+    local: LocalCluster | None
+    workers: int
+
+    @property
+    def dashboard(self) -> str:
+        """The Dask dashboard's address (``""`` if the scheduler serves none)."""
+        try:
+            return str(self.client.dashboard_link or "")
+        except (KeyError, AttributeError):
+            return ""
+
+    def close(self) -> None:
+        self.client.close()
+        if self.local is not None:
+            self.local.close()
+
+
+def open_cluster(scheduler: str | None = None, workers: int | None = None,
+                 dashboard_address: str = ":8787") -> Cluster:
+    """Connect to ``scheduler`` (``tcp://host:8786``) or start a ``LocalCluster`` of ``workers``
+    single-threaded worker processes (default: one per core).
+
+    Raises
+    ------
+    OSError
+        The scheduler cannot be reached (Dask's own timeout).
+    """
+    if scheduler:
+        client = Client(scheduler, timeout="20s")
+        count = len(client.scheduler_info(n_workers=-1)["workers"]) if workers is None else workers
+        return Cluster(client, None, count)
+    count = workers or os.cpu_count() or 1
+    local = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=dashboard_address,
+                         silence_logs=logging.WARNING, env=WORKER_ENVIRONMENT)
+    return Cluster(Client(local), local, count)
+
+
+class RunError(RuntimeError):
+    """A run that produced no record (it timed out, its worker died, ...): the sweep keeps nothing
+    of it, so the same command again retries it."""
+
+    def __init__(self, run: SweepRun, cause: BaseException) -> None:
+        super().__init__(f"{run.label}: {type(cause).__name__}: {cause}")
+        self.run, self.cause = run, cause
+
+
+def _task(run: SweepRun, design_text: str) -> dict[str, Any]:
+    """The task Dask runs: the run, and the address of the worker that ran it."""
+    record = run_sweep_task(run, design_text)
+    record["worker"] = get_worker().address
+    return record
+
+
+def run_on_cluster(cluster: Cluster, runs: Iterable[SweepRun], design_text: str,
+                   needs_design: Callable[[SweepRun], bool]) -> Iterator[dict[str, Any] | RunError]:
+    """Submit one task per run and yield each record as it arrives (a :class:`RunError` for a run
+    that failed to produce one), in completion order.
+
+    ``design_text`` (the design file's content) is scattered to the workers once and handed to
+    the runs that need it (``needs_design``: every law but ``ct``).
+    """
+    client = cluster.client
+    runs = list(runs)
+    futures: dict[Any, SweepRun] = {}
+    design = client.scatter(design_text, broadcast=True, hash=False) if any(map(needs_design, runs)) else ""
+    for run in runs:
+        futures[client.submit(_task, run, design if needs_design(run) else "", pure=False)] = run
+    for future in as_completed(list(futures)):
+        run = futures.pop(future)
+        try:
+            yield future.result()
+        except Exception as error:  # noqa: BLE001 - any failure of one run is reported, the sweep goes on
+            yield RunError(run, error)
+        finally:
+            future.release()

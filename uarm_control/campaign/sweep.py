@@ -1,0 +1,246 @@
+"""The whole campaign (what ``sweep`` runs): N perturbed rigs × laws × disturbances on Dask,
+results kept as they arrive, then the report.
+
+Resuming: ``DIR/results.json`` holds the sweep's identity (seed, nominal rig, perturbation model,
+the nodes' settings, the design) and every finished run. The same command again checks the
+identity, runs only the missing ``(sample, law, disturbance)`` and keeps everything else; a run
+that produced no record (timeout, worker lost) is retried then. More samples, laws or profiles
+later extend the same sweep: sample i is the same rig whatever N is.
+"""
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import dataclass, field
+from itertools import product
+from pathlib import Path
+from typing import Any, Callable
+
+from ..atomic import atomic_write_text
+from ..contract import APA_LAWS, COMPUTED_TORQUE, CONTROLLER_NODE, DISTURBANCE_NODE, SEED000_DISTURBANCE_PROFILES, UARM2
+from ..harness.config import DEFAULT_RIG, node_parameters, rig_plant_parameters
+from ..progress import ProgressBar
+from ..sim.parameters import plant_parameter_defaults
+from ..synthesis.design_file import design_file_text, design_to_dict, read_design_file
+from .perturbation import MODEL_VERSION, perturbation_table, perturbed_plant, sample_parameters
+from .records import RESULTS_FILE, SweepMismatch, digest, load_results, run_key, save_results
+from .task import SweepRun
+
+__all__ = ["SweepOptions", "SweepOutcome", "run_sweep", "planned_runs", "make_design_text"]
+
+DESIGN_FILE = "design.json"
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """The ``sweep`` command's options."""
+
+    output: Path = Path("sweep")
+    samples: int = 100
+    laws: tuple[str, ...] = APA_LAWS
+    disturbances: tuple[str, ...] = SEED000_DISTURBANCE_PROFILES
+    seed: int = 0
+    scheduler: str | None = None
+    workers: int | None = None
+    bags: bool = False
+    rig: str = DEFAULT_RIG
+    config: Path | None = None
+    design_file: str | None = None
+    progress: bool = True
+    report: bool = True
+    dashboard_address: str = ":8787"
+    command: str = "sweep"
+
+
+@dataclass
+class SweepOutcome:
+    """What one invocation did."""
+
+    runs: list[dict[str, Any]]
+    """Every requested run's record (finished now or before)."""
+    ran: int
+    kept: int
+    errors: list[str] = field(default_factory=list)
+    wall_s: float = 0.0
+    cluster_start_s: float = 0.0
+    """Starting (or connecting to) the cluster."""
+    runs_wall_s: float = 0.0
+    """From the first task submitted to the last result saved."""
+    workers: int = 0
+    dashboard: str = ""
+    report: Path | None = None
+
+
+def make_design_text() -> str:
+    """The nominal design of every phase and method (the study's), as design-file text."""
+    from ..synthesis.pipeline import DesignOptions, design_all
+    t0 = time.perf_counter()
+    options = DesignOptions()
+    designs = design_all(options, log=lambda message: None)
+    return design_file_text(design_to_dict(designs, options, total_seconds=time.perf_counter() - t0))
+
+
+def _nodes(options: SweepOptions) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """The nominal rig (every plant parameter), the controller's and the disturbance node's parameters."""
+    nominal = {**plant_parameter_defaults(UARM2), **rig_plant_parameters(options.rig, options.config)}
+    return nominal, node_parameters(CONTROLLER_NODE, options.config), node_parameters(DISTURBANCE_NODE, options.config)
+
+
+def _identity(options: SweepOptions, nominal: dict, controller: dict, disturbance: dict) -> dict[str, Any]:
+    return {"seed": options.seed, "rig": options.rig, "nominal_plant_sha256": digest(nominal),
+            "perturbation_model": MODEL_VERSION, "perturbations_sha256": digest([{k: v for k, v in p.items() if k != "reason"}
+                                             for p in perturbation_table()]),
+            "controller_sha256": digest(controller), "disturbance_sha256": digest(disturbance)}
+
+
+def planned_runs(options: SweepOptions) -> list[tuple[int, str, str]]:
+    """Every requested ``(sample, law, disturbance)``, sample by sample."""
+    return list(product(range(options.samples), options.laws, options.disturbances))
+
+
+def _check_output(out: Path) -> None:
+    if out.exists() and any(out.iterdir()) and not (out / RESULTS_FILE).exists():
+        raise FileExistsError(f"{out} exists and holds no sweep ({RESULTS_FILE}); choose another --output")
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _design_text(options: SweepOptions, out: Path) -> str | None:
+    """The design to use if it is known already (``--design-file``, or the sweep's own from before)."""
+    for path in ([Path(options.design_file)] if options.design_file else []) + [out / DESIGN_FILE]:
+        if path.is_file():
+            read_design_file(path)  # the format's checks, with their messages
+            return path.read_text(encoding="utf-8")
+    if options.design_file:
+        raise FileNotFoundError(f"design file {options.design_file} does not exist")
+    return None
+
+
+def run_sweep(options: SweepOptions, log: Callable[[str], None] = print) -> SweepOutcome:
+    """Run what is missing of the sweep into ``options.output`` and write its report.
+
+    Raises
+    ------
+    SweepMismatch
+        ``options.output`` holds a sweep of another identity.
+    FileExistsError
+        ``options.output`` is a non-empty folder that holds no sweep.
+    """
+    if options.samples < 0:
+        raise ValueError(f"--samples must be >= 0, got {options.samples}")
+    t0 = time.perf_counter()
+    out = options.output
+    _check_output(out)
+    nominal, controller, disturbance = _nodes(options)
+    identity = _identity(options, nominal, controller, disturbance)
+    path = out / RESULTS_FILE
+    header, runs = load_results(path)
+    if header:
+        differs = sorted(k for k in identity if header.get("identity", {}).get(k) != identity[k])
+        if differs:
+            raise SweepMismatch(f"{out} holds a sweep with another {', '.join(differs)}; "
+                                "choose another --output (or the same options as before)")
+    design_text = _design_text(options, out)
+    if design_text is not None:
+        if header.get("design_sha256") not in (None, digest(design_text)):
+            raise SweepMismatch(f"{out}'s runs used another design than {options.design_file or DESIGN_FILE}")
+        if not (out / DESIGN_FILE).is_file():
+            atomic_write_text(out / DESIGN_FILE, design_text)
+    header = {**header, "identity": identity, "command": options.command,
+              "perturbations": perturbation_table(), "nominal_plant": nominal,
+              "invocations": header.get("invocations", [])}
+    if design_text is not None:
+        header["design_sha256"] = digest(design_text)
+    plan = planned_runs(options)
+    done = {run_key(r) for r in runs}
+    missing = [key for key in plan if key not in done]
+    kept = len(plan) - len(missing)
+    log(f"sweep: {len(plan)} runs requested ({options.samples} samples x {len(options.laws)} laws x "
+        f"{len(options.disturbances)} disturbances), {kept} already done, {len(missing)} to run")
+    outcome = SweepOutcome([], 0, kept)
+    if missing:
+        _run_missing(options, out, header, runs, plan, missing, design_text, nominal, controller, disturbance,
+                     outcome, log)
+    outcome.wall_s = time.perf_counter() - t0
+    header["invocations"] = header["invocations"] + [{
+        "started_unix": round(time.time() - outcome.wall_s, 1), "wall_s": round(outcome.wall_s, 3),
+        "requested": len(plan), "kept": kept, "ran": outcome.ran, "errors": len(outcome.errors),
+        "cluster_start_s": round(outcome.cluster_start_s, 3), "runs_wall_s": round(outcome.runs_wall_s, 3),
+        "workers": outcome.workers, "scheduler": options.scheduler or "LocalCluster",
+        "samples": options.samples, "laws": list(options.laws), "disturbances": list(options.disturbances),
+        "machine": {"python": platform.python_version(), "platform": platform.platform(),
+                    "processor": platform.processor() or platform.machine()}}]
+    save_results(path, header, runs, plan)
+    wanted = set(plan)
+    outcome.runs = [r for r in runs if run_key(r) in wanted]
+    if options.report:
+        from .report import write_report
+        outcome.report = write_report(outcome.runs, out, header=_report_header(options, header, outcome))
+    return outcome
+
+
+def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, plan: list, missing: list,
+                 design_text: str | None, nominal: dict, controller: dict, disturbance: dict,
+                 outcome: SweepOutcome, log: Callable[[str], None]) -> None:
+    """Run ``missing`` on the cluster, saving the results file after each arrival."""
+    from .execution import RunError, open_cluster, run_on_cluster
+    bags = (out / "bags").resolve()
+
+    def sweep_run(sample: int, law: str, profile: str) -> SweepRun:
+        params = sample_parameters(options.seed, sample, nominal)
+        return SweepRun(sample, law, profile, params, perturbed_plant(nominal, params),
+                        {**controller, "law": law, "design_file": ""}, {**disturbance, "profile": profile},
+                        bag=str(bags / f"s{sample:04d}_{law}_{profile}") if options.bags else "")
+
+    if design_text is None and any(law != COMPUTED_TORQUE for _, law, _ in missing):
+        # before the cluster starts: the synthesis forks its solvers (synthesis.bounded), and a
+        # process is forked only while it has no other threads
+        t0 = time.perf_counter()
+        design_text = make_design_text()
+        atomic_write_text(out / DESIGN_FILE, design_text)
+        header["design_sha256"] = digest(design_text)
+        log(f"design: every phase and method in {time.perf_counter() - t0:.1f} s -> {out / DESIGN_FILE}")
+    t0 = time.perf_counter()
+    cluster = open_cluster(options.scheduler, options.workers, options.dashboard_address)
+    outcome.cluster_start_s = time.perf_counter() - t0
+    try:
+        outcome.workers, outcome.dashboard = cluster.workers, cluster.dashboard
+        log(f"dask: {options.scheduler or 'LocalCluster'} with {cluster.workers} workers"
+            + (f"; dashboard {cluster.dashboard}" if cluster.dashboard else ""))
+        bar = ProgressBar(len(missing), "runs", enabled=options.progress)
+        t0 = time.perf_counter()
+        path = out / RESULTS_FILE
+        for result in run_on_cluster(cluster, [sweep_run(*key) for key in missing], design_text or "",
+                                     lambda run: run.law != COMPUTED_TORQUE):
+            if isinstance(result, RunError):
+                outcome.errors.append(str(result))
+                log(f"run error (not kept, retried by the same command): {result}")
+                bar.update(1, f"{len(outcome.errors)} errors")
+                continue
+            runs.append(result)
+            outcome.ran += 1
+            save_results(path, header, runs, plan)
+            failed = sum(1 for r in runs[-outcome.ran:] if r["failed"])
+            bar.update(1, f"{failed} failed" + (f", {len(outcome.errors)} errors" if outcome.errors else ""))
+        outcome.runs_wall_s = time.perf_counter() - t0
+        bar.close()
+    finally:
+        cluster.close()
+
+
+def _report_header(options: SweepOptions, header: dict, outcome: SweepOutcome) -> dict[str, Any]:
+    walls = [r["wall_s"] for r in outcome.runs if r.get("wall_s") is not None]
+    return {"seed": options.seed, "samples": options.samples, "laws": ", ".join(options.laws),
+            "disturbances": ", ".join(options.disturbances), "rig": options.rig,
+            "perturbation model": f"version {MODEL_VERSION} (docs/assumptions.md, P1-P11)",
+            "runs": len(outcome.runs), "this invocation": f"{outcome.ran} run, {outcome.kept} kept, "
+                                                          f"{len(outcome.errors)} errors, {outcome.wall_s:.1f} s wall "
+                                                          f"({outcome.runs_wall_s:.1f} s of runs), "
+                                                          f"{outcome.workers} workers",
+            "mean wall per run (s)": round(sum(walls) / len(walls), 3) if walls else None,
+            "perturbations": "; ".join(_describe(p) for p in header["perturbations"])}
+
+
+def _describe(p: dict[str, Any]) -> str:
+    """One perturbation in a few words: ``friction_coulomb x logU[0.5, 2] per joint``."""
+    what = {"factor": "x U", "log_factor": "x logU", "periods": "in", "ratio_to": f"{p['of']} x U"}[p["kind"]]
+    return f"{p['name']} {what}[{p['low']:.3g}, {p['high']:.3g}]" + (" per joint" if p["per_joint"] else "")

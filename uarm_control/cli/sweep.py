@@ -1,0 +1,97 @@
+"""``sweep``: the Monte-Carlo robustness campaign — every law on N perturbed rigs, on Dask distributed.
+
+For each sample i (a true rig drawn around the calibrated one from seed S and i alone:
+``docs/assumptions.md``, P1-P11), each law and each disturbance, one run through the nodes in
+lockstep exactly as the study runs them (the controllers keep the nominal model and design),
+scored (E_tau, L2) and judged (failed: a joint more than 0.5 deg off its target, a torque limit
+hit, or a fault). One run is one Dask task on its own ROS domain.
+
+Writes ``DIR/results.json`` (one record per run, saved as each arrives), ``DIR/design.json``,
+``DIR/report.md`` and ``DIR/figures/*.png`` (statistics, the seed's orderings with their
+confidence, a sensitivity ranking); ``--bags`` keeps each run's bag in ``DIR/bags/``. The same
+command again runs only what is missing (a killed sweep continues where it stopped).
+
+Runs on a ``LocalCluster`` with one single-threaded worker process per core unless
+``--scheduler tcp://host:8786`` names a cluster started with ``dask scheduler`` and
+``dask worker tcp://host:8786 --nthreads 1``.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..campaign.records import SweepMismatch
+from ..campaign.sweep import SweepOptions, run_sweep
+from ..contract import APA_LAWS, SEED000_DISTURBANCE_PROFILES
+from ..harness.config import DEFAULT_RIG, RIGS
+
+__all__ = ["build_parser", "main"]
+
+
+def _names(allowed: tuple[str, ...]):
+    def parse(text: str) -> tuple[str, ...]:
+        names = tuple(n.strip() for n in text.split(",") if n.strip())
+        bad = [n for n in names if n not in allowed]
+        if bad or not names:
+            raise argparse.ArgumentTypeError(f"{text!r}: choose from {','.join(allowed)} (comma separated)")
+        return names
+    return parse
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sweep", description=__doc__.split("\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="\n".join(__doc__.split("\n")[2:]))
+    p.add_argument("--samples", type=int, default=100, help="perturbed rigs (default: 100)")
+    p.add_argument("--laws", type=_names(APA_LAWS), default=APA_LAWS, help=f"default: {','.join(APA_LAWS)}")
+    p.add_argument("--disturbances", type=_names(SEED000_DISTURBANCE_PROFILES), default=SEED000_DISTURBANCE_PROFILES,
+                   help=f"default: {','.join(SEED000_DISTURBANCE_PROFILES)}")
+    p.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default: 0)")
+    p.add_argument("--output", type=Path, default=Path("sweep"), help="output folder (default: sweep)")
+    p.add_argument("--scheduler", help="address of a running Dask scheduler (default: a LocalCluster)")
+    p.add_argument("--workers", type=_positive,
+                   help="LocalCluster: worker processes (default: one per core); a scheduler: ignored")
+    p.add_argument("--bags", action="store_true", help="keep every run's bag in DIR/bags/")
+    p.add_argument("--rig", default=DEFAULT_RIG,
+                   help=f"the nominal rig the samples are drawn around: {', '.join(RIGS)} or a plant params file "
+                        f"(default: {DEFAULT_RIG})")
+    p.add_argument("--config", type=Path, help="folder with plant.yaml, controller.yaml, disturbance.yaml")
+    p.add_argument("--design-file", help="the nominal design to run (default: DIR/design.json, else designed now)")
+    p.add_argument("--dashboard-address", default=":8787", help="LocalCluster's dashboard (default: :8787)")
+    p.add_argument("--no-report", action="store_true", help="skip report.md and the figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.seed < 0 or args.samples < 0:
+        print("sweep: --seed and --samples must be >= 0", file=sys.stderr)
+        return 2
+    options = SweepOptions(output=args.output, samples=args.samples, laws=args.laws, disturbances=args.disturbances,
+                           seed=args.seed, scheduler=args.scheduler, workers=args.workers, bags=args.bags,
+                           rig=args.rig, config=args.config, design_file=args.design_file,
+                           progress=not args.no_progress, report=not args.no_report,
+                           dashboard_address=args.dashboard_address,
+                           command=" ".join(["sweep", *(sys.argv[1:] if argv is None else argv)]))
+    try:
+        outcome = run_sweep(options, log=lambda message: print(message, flush=True))
+    except (SweepMismatch, FileExistsError, FileNotFoundError, ValueError, OSError) as error:
+        print(f"sweep: {error}", file=sys.stderr)
+        return 2
+    print(f"sweep: {outcome.ran} runs now, {outcome.kept} kept, {len(outcome.errors)} errors, "
+          f"{outcome.wall_s:.1f} s -> {options.output / 'results.json'}"
+          + (f", {outcome.report}" if outcome.report else ""))
+    return 1 if outcome.errors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
