@@ -17,6 +17,10 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- sweep: the Monte-Carlo campaign on Dask distributed (its dashboard needs bokeh) -->
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-bokeh</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
