@@ -5,7 +5,7 @@ of the *true* rig; the controllers keep the nominal model and the nominal design
 seed ``s`` is a function of ``(s, i)`` alone: every parameter has its own generator,
 ``numpy.random.SeedSequence(s, spawn_key=(i, crc32(name)))``, so a sample does not depend on how
 many samples a sweep has, on the order the runs execute in, or on the other parameters' draws.
-The ranges and their reasons: ``docs/assumptions.md``, P1–P11.
+The ranges and their reasons: ``docs/assumptions.md``, P1–P12.
 """
 from __future__ import annotations
 

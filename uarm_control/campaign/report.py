@@ -25,7 +25,7 @@ from matplotlib.figure import Figure
 
 from ..atomic import atomic_write_text, save_figure
 from ..seed000 import TABLES_6_8
-from .records import FAILURE_KINDS, run_key
+from .records import FAILURE_KINDS, TARGET_TOLERANCE_DEG, run_key
 from .statistics import (CLAIMS, SENSITIVITY_METRICS, TOO_FEW, ClaimResult, disturbance_order, evaluate_claims,
                          law_order, noise_threshold, sensitivity_ranking, summary_table)
 
@@ -237,6 +237,20 @@ def _failure_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
             "up to more than the failed runs; `fault` runs ended early and have no scores."]
 
 
+def _final_error_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    joints = max((len(row["final_error"]["median_abs"]) for row in rows), default=0)
+    body = []
+    for row in rows:
+        worst = row["final_error"]["max_abs"]
+        medians = row["final_error"]["median_abs"]
+        body.append([row["law"], row["disturbance"], _g(worst["p50"]), _g(worst["p95"]),
+                     *(_g(medians[j]) if j < len(medians) else "–" for j in range(joints))])
+    head = ["law", "disturbance", "max_j abs(e_j) p50", "p95", *(f"median abs(e_{j + 1})" for j in range(joints))]
+    return ["", *_table(head, body), "",
+            f"Final error e = target − measured position at T_f (°); the target counts as missed beyond "
+            f"{TARGET_TOLERANCE_DEG:g}°."]
+
+
 def _claim_lines(results: Sequence[ClaimResult]) -> list[str]:
     lines = ["", "Each claim is a set of pairwise orderings \"A < B\" on one metric, in each of its profiles. "
              "A comparison uses the samples where both runs are scored (paired: sample i is the same rig for "
@@ -357,7 +371,7 @@ def write_report(runs: Iterable[Mapping[str, Any]], directory: Path | str, *,
 
     lines += ["", "## Summary", *_summary_lines(rows),
               *embed("E_tau", "E_τ per law and profile"), *embed("L2_sq_deg", "L2² per law and profile")]
-    lines += ["", "## Failures", *_failure_lines(rows)]
+    lines += ["", "## Failures", *_failure_lines(rows), "", "### Where the joints ended", *_final_error_lines(rows)]
     lines += ["", "## The seed's claims", *_claim_lines(claims)]
     lines += ["", "## Sensitivity", *_sensitivity_lines(entries, rows),
               *embed("sensitivity", "Spearman ρ of the top features with L2²")]

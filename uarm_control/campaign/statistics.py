@@ -264,6 +264,10 @@ def summary_table(runs: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
             (linear) interpolation, ``nan`` for no run.
         ``n_failed``, ``failure_rate``
             Failed runs, and their share of all ``n`` runs.
+        ``final_error``
+            ``{"max_abs": {n, mean, sd, p5, p50, p95} of max_j |e_j| (°), "median_abs": [median
+            |e_j| per joint]}`` over the runs with a ``final_error_deg`` (faulted runs included:
+            where the joints ended).
         ``failures``
             ``{kind: {"n": count, "rate": count / n}}`` for every kind of :data:`FAILURE_KINDS`
             (and any other kind found): runs whose ``failure`` has a reason of that kind. A run may
@@ -288,6 +292,10 @@ def summary_table(runs: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
                                    n_scored=sum(all(_score(r, m) is not None for m in METRICS) for r in records))
         for metric in METRICS:
             row[metric] = _describe([s for s in (_score(r, metric) for r in records) if s is not None])
+        errors = np.abs(np.array([r["final_error_deg"] for r in records if r.get("final_error_deg")], dtype=float))
+        row["final_error"] = dict(
+            max_abs=_describe(errors.max(axis=1) if errors.size else []),
+            median_abs=[float(v) for v in np.median(errors, axis=0)] if errors.size else [])
         failed = sum(bool(r.get("failed")) for r in records)
         row["n_failed"], row["failure_rate"] = failed, failed / n
         counts = {kind: sum(kind in failure_kinds(r) for r in records) for kind in kinds}

@@ -231,7 +231,7 @@ def _report_header(options: SweepOptions, header: dict, outcome: SweepOutcome) -
     walls = [r["wall_s"] for r in outcome.runs if r.get("wall_s") is not None]
     return {"seed": options.seed, "samples": options.samples, "laws": ", ".join(options.laws),
             "disturbances": ", ".join(options.disturbances), "rig": options.rig,
-            "perturbation model": f"version {MODEL_VERSION} (docs/assumptions.md, P1-P11)",
+            "perturbation model": f"version {MODEL_VERSION} (docs/assumptions.md, P1-P12)",
             "runs": len(outcome.runs), "this invocation": f"{outcome.ran} run, {outcome.kept} kept, "
                                                           f"{len(outcome.errors)} errors, {outcome.wall_s:.1f} s wall "
                                                           f"({outcome.runs_wall_s:.1f} s of runs), "

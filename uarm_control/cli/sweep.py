@@ -1,7 +1,7 @@
 """``sweep``: the Monte-Carlo robustness campaign — every law on N perturbed rigs, on Dask distributed.
 
 For each sample i (a true rig drawn around the calibrated one from seed S and i alone:
-``docs/assumptions.md``, P1-P11), each law and each disturbance, one run through the nodes in
+``docs/assumptions.md``, P1-P12), each law and each disturbance, one run through the nodes in
 lockstep exactly as the study runs them (the controllers keep the nominal model and design),
 scored (E_tau, L2) and judged (failed: a joint more than 0.5 deg off its target, a torque limit
 hit, or a fault). One run is one Dask task on its own ROS domain.
