@@ -18,6 +18,7 @@ import os
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Iterator
 
+import dask
 from distributed import Client, LocalCluster, as_completed, get_worker
 
 from .task import SweepRun, run_sweep_task
@@ -66,6 +67,8 @@ def open_cluster(scheduler: str | None = None, workers: int | None = None,
         count = len(client.scheduler_info(n_workers=-1)["workers"]) if workers is None else workers
         return Cluster(client, None, count)
     count = workers or os.cpu_count() or 1
+    # spawn, whatever the user's Dask configuration says: a worker process starts clean
+    dask.config.set({"distributed.worker.multiprocessing-method": "spawn"})
     local = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=dashboard_address,
                          silence_logs=logging.WARNING, env=WORKER_ENVIRONMENT)
     return Cluster(Client(local), local, count)
