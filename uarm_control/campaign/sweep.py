@@ -161,14 +161,8 @@ def run_sweep(options: SweepOptions, log: Callable[[str], None] = print) -> Swee
         _run_missing(options, out, header, runs, plan, missing, design_text, nominal, controller, disturbance,
                      outcome, log)
     outcome.wall_s = time.perf_counter() - t0
-    header["invocations"] = header["invocations"] + [{
-        "started_unix": round(time.time() - outcome.wall_s, 1), "wall_s": round(outcome.wall_s, 3),
-        "requested": len(plan), "kept": kept, "ran": outcome.ran, "errors": len(outcome.errors),
-        "cluster_start_s": round(outcome.cluster_start_s, 3), "runs_wall_s": round(outcome.runs_wall_s, 3),
-        "workers": outcome.workers, "scheduler": options.scheduler or "LocalCluster",
-        "samples": options.samples, "laws": list(options.laws), "disturbances": list(options.disturbances),
-        "machine": {"python": platform.python_version(), "platform": platform.platform(),
-                    "processor": platform.processor() or platform.machine()}}]
+    if missing:  # an invocation that only reports adds nothing to the record
+        header["invocations"] = header["invocations"] + [_invocation(options, outcome, len(plan))]
     save_results(path, header, runs, plan)
     wanted = set(plan)
     outcome.runs = [r for r in runs if run_key(r) in wanted]
@@ -227,15 +221,27 @@ def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, pla
         cluster.close()
 
 
+def _invocation(options: SweepOptions, outcome: SweepOutcome, requested: int) -> dict[str, Any]:
+    """What one invocation did, for the results file's header."""
+    return {"started_unix": round(time.time() - outcome.wall_s, 1), "wall_s": round(outcome.wall_s, 3),
+            "requested": requested, "kept": outcome.kept, "ran": outcome.ran, "errors": len(outcome.errors),
+            "cluster_start_s": round(outcome.cluster_start_s, 3), "runs_wall_s": round(outcome.runs_wall_s, 3),
+            "workers": outcome.workers, "scheduler": options.scheduler or "LocalCluster",
+            "samples": options.samples, "laws": list(options.laws), "disturbances": list(options.disturbances),
+            "machine": {"python": platform.python_version(), "platform": platform.platform(),
+                        "processor": platform.processor() or platform.machine()}}
+
+
 def _report_header(options: SweepOptions, header: dict, outcome: SweepOutcome) -> dict[str, Any]:
     walls = [r["wall_s"] for r in outcome.runs if r.get("wall_s") is not None]
     return {"seed": options.seed, "samples": options.samples, "laws": ", ".join(options.laws),
             "disturbances": ", ".join(options.disturbances), "rig": options.rig,
             "perturbation model": f"version {MODEL_VERSION} (docs/assumptions.md, P1-P12)",
-            "runs": len(outcome.runs), "this invocation": f"{outcome.ran} run, {outcome.kept} kept, "
-                                                          f"{len(outcome.errors)} errors, {outcome.wall_s:.1f} s wall "
-                                                          f"({outcome.runs_wall_s:.1f} s of runs), "
-                                                          f"{outcome.workers} workers",
+            "runs": len(outcome.runs),
+            "invocations": "; ".join(
+                f"{i['ran']} run, {i['kept']} kept, {i['errors']} errors in {i['wall_s']:.1f} s "
+                f"({i.get('runs_wall_s', 0.0):.1f} s of runs) on {i['workers']} workers ({i['scheduler']})"
+                for i in header["invocations"]),
             "mean wall per run (s)": round(sum(walls) / len(walls), 3) if walls else None,
             "perturbations": "; ".join(_describe(p) for p in header["perturbations"])}
 
