@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import tempfile
 import time
@@ -35,26 +34,16 @@ def main() -> None:
 
     import dask
 
-    from uarm_control.campaign.sweep import SweepOptions, make_design_text, run_sweep
+    from bench import machine
+
+    from uarm_control.campaign.sweep import SweepOptions, make_design_text, nominal_nodes, run_sweep, sweep_run
     from uarm_control.campaign.task import run_sweep_task
-    from uarm_control.campaign.perturbation import perturbed_plant, sample_parameters
-    from uarm_control.campaign.task import SweepRun
-    from uarm_control.harness.config import node_parameters, rig_plant_parameters
-    from uarm_control.sim.parameters import plant_parameter_defaults
 
     if args.no_profiler:
         dask.config.set({"distributed.worker.profile.enabled": False})
-    out: dict = {"machine": {"python": platform.python_version(), "platform": platform.platform(),
-                             "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count()},
-                 "profiler": not args.no_profiler}
-    nominal = {**plant_parameter_defaults(), **rig_plant_parameters("calibrated")}
-    walls = []
-    for i in range(args.direct_runs):
-        params = sample_parameters(0, i, nominal)
-        run = SweepRun(i, "ct", "td1", params, perturbed_plant(nominal, params),
-                       {**node_parameters("uarm_controller"), "law": "ct", "design_file": ""},
-                       {**node_parameters("uarm_disturbance"), "profile": "td1"})
-        walls.append(run_sweep_task(run)["wall_s"])
+    out: dict = {"machine": machine(), "profiler": not args.no_profiler}
+    nodes = nominal_nodes()
+    walls = [run_sweep_task(sweep_run(0, i, "ct", "td1", nodes))["wall_s"] for i in range(args.direct_runs)]
     out["direct"] = {"runs": len(walls), "median_wall_s": statistics.median(walls), "walls_s": walls}
 
     with tempfile.TemporaryDirectory() as tmp:

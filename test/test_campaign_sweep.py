@@ -23,13 +23,13 @@ from uarm_control.campaign.perturbation import (
     sample_parameters,
 )
 from uarm_control.campaign.records import RUN_FIELDS, load_results, run_key, save_results
-from uarm_control.campaign.sweep import SweepOptions, run_sweep
+from uarm_control.campaign.sweep import SweepOptions, nominal_nodes, run_sweep, sweep_run
 from uarm_control.campaign.task import SweepRun, judge, run_sweep_task
-from uarm_control.harness.config import node_parameters, rig_plant_parameters
 from uarm_control.scoring import load_run
-from uarm_control.sim.parameters import plant_parameter_defaults, rig_from
+from uarm_control.sim.parameters import rig_from
 
-NOMINAL = {**plant_parameter_defaults(), **rig_plant_parameters("calibrated")}
+NODES = nominal_nodes("calibrated")
+NOMINAL = NODES[0]
 
 
 @pytest.fixture(scope="module")
@@ -113,10 +113,7 @@ def test_results_are_written_whole_or_not_at_all(tmp_path):
 
 # -- one run -----------------------------------------------------------------------------------------------
 def _run(sample: int, law: str, profile: str, seed: int = 5, bag: str = "") -> SweepRun:
-    params = sample_parameters(seed, sample, NOMINAL)
-    return SweepRun(sample, law, profile, params, perturbed_plant(NOMINAL, params),
-                    {**node_parameters("uarm_controller"), "law": law, "design_file": ""},
-                    {**node_parameters("uarm_disturbance"), "profile": profile}, bag=bag)
+    return sweep_run(seed, sample, law, profile, NODES, bag=bag)
 
 
 def _scores(record: dict) -> tuple:
@@ -179,10 +176,7 @@ def test_a_small_sweep_on_a_local_cluster(local_sweep):
     assert (out / "report.md").is_file() and "hinf" in (out / "report.md").read_text()
     # the same run in this process gives the same scores as on the cluster
     record = next(r for r in runs if r["sample"] == 1 and r["law"] == "ct")
-    params = sample_parameters(11, 1, NOMINAL)
-    alone = run_sweep_task(SweepRun(1, "ct", "td1", params, perturbed_plant(NOMINAL, params),
-                                    {**node_parameters("uarm_controller"), "law": "ct", "design_file": ""},
-                                    {**node_parameters("uarm_disturbance"), "profile": "td1"}))
+    alone = run_sweep_task(_run(1, "ct", "td1", seed=11))
     assert _scores(alone) == _scores(record)
     # the same command again runs nothing; another seed in the same folder is refused
     again = run_sweep(_small(out, design_file, workers=2, bags=True), log=lambda m: None)

@@ -25,9 +25,9 @@ from matplotlib.figure import Figure
 
 from ..atomic import atomic_write_text, save_figure
 from ..seed000 import TABLES_6_8
-from .records import FAILURE_KINDS, TARGET_TOLERANCE_DEG, run_key
-from .statistics import (CLAIMS, SENSITIVITY_METRICS, TOO_FEW, ClaimResult, disturbance_order, evaluate_claims,
-                         law_order, noise_threshold, sensitivity_ranking, summary_table)
+from .records import FAILURE_KINDS, TARGET_TOLERANCE_DEG
+from .statistics import (CLAIMS, SENSITIVITY_METRICS, TOO_FEW, ClaimResult, cell_scores, disturbance_order,
+                         evaluate_claims, law_order, noise_threshold, sensitivity_ranking, summary_table)
 
 __all__ = ["write_report", "REPORT_NAME", "FIGURES_DIR", "E_TAU_FIGURE", "L2_FIGURE", "SENSITIVITY_FIGURE",
            "TOP_FEATURES"]
@@ -100,23 +100,12 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
             *("| " + " | ".join(row) + " |" for row in rows)]
 
 
-def _scores(runs: Sequence[Mapping[str, Any]], metric: str) -> dict[tuple[str, str], list[float]]:
-    """Finite scores per (law, disturbance); a repeated run key counts once (its last record)."""
-    last = {run_key(r): r for r in runs}
-    out: dict[tuple[str, str], list[float]] = {}
-    for (_, law, disturbance), record in sorted(last.items()):
-        value = record.get(metric)
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
-            out.setdefault((law, disturbance), []).append(float(value))
-    return out
-
-
 # -- figures ---------------------------------------------------------------------------------------------------
 def _box_figure(runs: Sequence[Mapping[str, Any]], metric: str, laws: list[str], disturbances: list[str],
                 path: Path) -> Path | None:
     """Box plots of ``metric`` per law, one panel per profile, the seed's value marked; None if no
     run is scored."""
-    scores = _scores(runs, metric)
+    scores = cell_scores(runs, metric)
     if not scores:
         return None
     figure = Figure(figsize=(max(4.0, 3.2 * len(disturbances)), 3.8))

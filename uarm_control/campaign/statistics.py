@@ -32,7 +32,7 @@ __all__ = ["METRICS", "SENSITIVITY_METRICS", "EXCLUDED_FEATURES", "LOG_FLOOR", "
            "BOOTSTRAP_SEED", "HOLDS", "REVERSED", "UNDECIDED", "TOO_FEW", "SURVIVES", "FAILS",
            "NOT_TESTED", "Claim", "Comparison", "ClaimResult", "CLAIMS", "summary_table",
            "paired_scores", "paired_comparison", "evaluate_claim", "evaluate_claims", "features",
-           "sensitivity_ranking", "noise_threshold", "law_order", "disturbance_order"]
+           "sensitivity_ranking", "noise_threshold", "law_order", "disturbance_order", "cell_scores"]
 
 #: The scores of a record, in the order of the tables.
 METRICS: tuple[str, ...] = ("E_tau", "L2_sq_deg", "L2_deg")
@@ -226,6 +226,14 @@ def _cells(index: Mapping[tuple[int, str, str], Mapping[str, Any]]) -> dict[tupl
     disturbances = disturbance_order(d for _, d in groups)
     return {(law, d): [r for _, r in sorted(groups[law, d], key=lambda item: item[0])]
             for law in laws for d in disturbances if (law, d) in groups}
+
+
+def cell_scores(runs: Iterable[Mapping[str, Any]], metric: str) -> dict[tuple[str, str], list[float]]:
+    """The finite ``metric`` scores per (law, disturbance), samples ascending; a repeated run key
+    counts once (its last record), cells without a score are left out."""
+    out = {cell: [s for s in (_score(r, metric) for r in records) if s is not None]
+           for cell, records in _cells(_unique(runs)).items()}
+    return {cell: values for cell, values in out.items() if values}
 
 
 # -- summary ------------------------------------------------------------------------------------------------

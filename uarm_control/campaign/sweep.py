@@ -9,7 +9,6 @@ later extend the same sweep: sample i is the same rig whatever N is.
 """
 from __future__ import annotations
 
-import platform
 import time
 from dataclasses import dataclass, field
 from itertools import product
@@ -19,6 +18,7 @@ from typing import Any, Callable
 from ..atomic import atomic_write_text
 from ..contract import APA_LAWS, COMPUTED_TORQUE, CONTROLLER_NODE, DISTURBANCE_NODE, SEED000_DISTURBANCE_PROFILES, UARM2
 from ..harness.config import DEFAULT_RIG, node_parameters, rig_plant_parameters
+from ..harness.machine import machine
 from ..progress import ProgressBar
 from ..sim.parameters import plant_parameter_defaults
 from ..synthesis.design_file import design_file_text, design_to_dict, read_design_file
@@ -26,7 +26,7 @@ from .perturbation import MODEL_VERSION, perturbation_table, perturbed_plant, sa
 from .records import RESULTS_FILE, SweepMismatch, digest, load_results, run_key, save_results
 from .task import SweepRun
 
-__all__ = ["SweepOptions", "SweepOutcome", "run_sweep", "planned_runs", "make_design_text"]
+__all__ = ["SweepOptions", "SweepOutcome", "run_sweep", "planned_runs", "make_design_text", "nominal_nodes", "sweep_run"]
 
 DESIGN_FILE = "design.json"
 
@@ -80,10 +80,22 @@ def make_design_text() -> str:
     return design_file_text(design_to_dict(designs, options, total_seconds=time.perf_counter() - t0))
 
 
-def _nodes(options: SweepOptions) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
-    """The nominal rig (every plant parameter), the controller's and the disturbance node's parameters."""
-    nominal = {**plant_parameter_defaults(UARM2), **rig_plant_parameters(options.rig, options.config)}
-    return nominal, node_parameters(CONTROLLER_NODE, options.config), node_parameters(DISTURBANCE_NODE, options.config)
+def nominal_nodes(rig: str = DEFAULT_RIG, config: Path | None = None) -> tuple[dict[str, Any], dict[str, Any],
+                                                                              dict[str, Any]]:
+    """The nominal rig (every plant parameter), the controller's and the disturbance node's
+    parameters, from the params files of ``config`` (default: the shipped ones)."""
+    nominal = {**plant_parameter_defaults(UARM2), **rig_plant_parameters(rig, config)}
+    return nominal, node_parameters(CONTROLLER_NODE, config), node_parameters(DISTURBANCE_NODE, config)
+
+
+def sweep_run(seed: int, sample: int, law: str, profile: str,
+              nodes: tuple[dict[str, Any], dict[str, Any], dict[str, Any]], bag: str = "") -> SweepRun:
+    """The run of ``(sample, law, profile)`` of seed ``seed``: sample ``sample``'s true rig
+    around ``nodes``' nominal one (:func:`nominal_nodes`), the nominal controller with ``law``."""
+    nominal, controller, disturbance = nodes
+    params = sample_parameters(seed, sample, nominal)
+    return SweepRun(sample, law, profile, params, perturbed_plant(nominal, params),
+                    {**controller, "law": law, "design_file": ""}, {**disturbance, "profile": profile}, bag=bag)
 
 
 def _identity(options: SweepOptions, nominal: dict, controller: dict, disturbance: dict) -> dict[str, Any]:
@@ -130,7 +142,7 @@ def run_sweep(options: SweepOptions, log: Callable[[str], None] = print) -> Swee
     t0 = time.perf_counter()
     out = options.output
     _check_output(out)
-    nominal, controller, disturbance = _nodes(options)
+    nominal, controller, disturbance = nominal_nodes(options.rig, options.config)
     identity = _identity(options, nominal, controller, disturbance)
     path = out / RESULTS_FILE
     header, runs = load_results(path)
@@ -158,7 +170,7 @@ def run_sweep(options: SweepOptions, log: Callable[[str], None] = print) -> Swee
         f"{len(options.disturbances)} disturbances), {kept} already done, {len(missing)} to run")
     outcome = SweepOutcome([], 0, kept)
     if missing:
-        _run_missing(options, out, header, runs, plan, missing, design_text, nominal, controller, disturbance,
+        _run_missing(options, out, header, runs, plan, missing, design_text, (nominal, controller, disturbance),
                      outcome, log)
     outcome.wall_s = time.perf_counter() - t0
     if missing:  # an invocation that only reports adds nothing to the record
@@ -168,23 +180,19 @@ def run_sweep(options: SweepOptions, log: Callable[[str], None] = print) -> Swee
     outcome.runs = [r for r in runs if run_key(r) in wanted]
     if options.report:
         from .report import write_report
-        outcome.report = write_report(outcome.runs, out, header=_report_header(options, header, outcome))
+        outcome.report = write_report(outcome.runs, out, header=_report_header(options, header))
     return outcome
 
 
 def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, plan: list, missing: list,
-                 design_text: str | None, nominal: dict, controller: dict, disturbance: dict,
+                 design_text: str | None, nodes: tuple[dict, dict, dict],
                  outcome: SweepOutcome, log: Callable[[str], None]) -> None:
     """Run ``missing`` on the cluster, saving the results file after each arrival."""
     from .execution import RunError, open_cluster, run_on_cluster
     bags = (out / "bags").resolve()
-
-    def sweep_run(sample: int, law: str, profile: str) -> SweepRun:
-        params = sample_parameters(options.seed, sample, nominal)
-        return SweepRun(sample, law, profile, params, perturbed_plant(nominal, params),
-                        {**controller, "law": law, "design_file": ""}, {**disturbance, "profile": profile},
-                        bag=str(bags / f"s{sample:04d}_{law}_{profile}") if options.bags else "")
-
+    tasks = [sweep_run(options.seed, sample, law, profile, nodes,
+                       bag=str(bags / f"s{sample:04d}_{law}_{profile}") if options.bags else "")
+             for sample, law, profile in missing]
     if design_text is None and any(law != COMPUTED_TORQUE for _, law, _ in missing):
         # before the cluster starts: the synthesis forks its solvers (synthesis.bounded), and a
         # process is forked only while it has no other threads
@@ -203,7 +211,8 @@ def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, pla
         bar = ProgressBar(len(missing), "runs", enabled=options.progress)
         t0 = time.perf_counter()
         path = out / RESULTS_FILE
-        for result in run_on_cluster(cluster, [sweep_run(*key) for key in missing], design_text or "",
+        failed = 0
+        for result in run_on_cluster(cluster, tasks, design_text or "",
                                      lambda run: run.law != COMPUTED_TORQUE):
             if isinstance(result, RunError):
                 outcome.errors.append(str(result))
@@ -213,7 +222,7 @@ def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, pla
             runs.append(result)
             outcome.ran += 1
             save_results(path, header, runs, plan)
-            failed = sum(1 for r in runs[-outcome.ran:] if r["failed"])
+            failed += bool(result["failed"])
             bar.update(1, f"{failed} failed" + (f", {len(outcome.errors)} errors" if outcome.errors else ""))
         outcome.runs_wall_s = time.perf_counter() - t0
         bar.close()
@@ -228,21 +237,18 @@ def _invocation(options: SweepOptions, outcome: SweepOutcome, requested: int) ->
             "cluster_start_s": round(outcome.cluster_start_s, 3), "runs_wall_s": round(outcome.runs_wall_s, 3),
             "workers": outcome.workers, "scheduler": options.scheduler or "LocalCluster",
             "samples": options.samples, "laws": list(options.laws), "disturbances": list(options.disturbances),
-            "machine": {"python": platform.python_version(), "platform": platform.platform(),
-                        "processor": platform.processor() or platform.machine()}}
+            "machine": machine()}
 
 
-def _report_header(options: SweepOptions, header: dict, outcome: SweepOutcome) -> dict[str, Any]:
-    walls = [r["wall_s"] for r in outcome.runs if r.get("wall_s") is not None]
-    return {"seed": options.seed, "samples": options.samples, "laws": ", ".join(options.laws),
-            "disturbances": ", ".join(options.disturbances), "rig": options.rig,
+def _report_header(options: SweepOptions, header: dict) -> dict[str, Any]:
+    """The report's campaign section: what the records themselves do not say (the data section
+    counts the runs, samples, laws, profiles and wall times)."""
+    return {"seed": options.seed, "rig": options.rig,
             "perturbation model": f"version {MODEL_VERSION} (docs/assumptions.md, P1-P12)",
-            "runs": len(outcome.runs),
             "invocations": "; ".join(
                 f"{i['ran']} run, {i['kept']} kept, {i['errors']} errors in {i['wall_s']:.1f} s "
                 f"({i.get('runs_wall_s', 0.0):.1f} s of runs) on {i['workers']} workers ({i['scheduler']})"
                 for i in header["invocations"]),
-            "mean wall per run (s)": round(sum(walls) / len(walls), 3) if walls else None,
             "perturbations": "; ".join(_describe(p) for p in header["perturbations"])}
 
 

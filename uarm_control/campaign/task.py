@@ -94,18 +94,22 @@ def judge(final_error_deg: list[float], effort: np.ndarray | None, torque_limit:
     return reasons
 
 
+#: The scores of a run that faulted: it ended early, its integrals are over another duration.
+_NO_SCORES = {"E_tau": None, "L2_deg": None, "L2_sq_deg": None}
+
+
 def _score(bag: Path, faulted: bool) -> tuple[dict[str, float | None], np.ndarray | None, np.ndarray | None]:
-    """Scores (``None`` for a faulted run, which ended early), the window's efforts and last position."""
+    """Scores (:data:`_NO_SCORES` for a faulted run), the window's efforts and last position."""
     try:
         data = experiment_window(load_run(bag, need_phase=not faulted))
     except BagError:
         if not faulted:
             raise
-        return {"E_tau": None, "L2_deg": None, "L2_sq_deg": None}, None, None
+        return dict(_NO_SCORES), None, None
+    if faulted:
+        return dict(_NO_SCORES), data.effort, data.position[-1]
     score = score_run(data)
-    scores = ({"E_tau": None, "L2_deg": None, "L2_sq_deg": None} if faulted else
-              {"E_tau": score.E_tau, "L2_deg": score.L2_deg, "L2_sq_deg": score.L2_sq_deg})
-    return scores, data.effort, data.position[-1]
+    return {"E_tau": score.E_tau, "L2_deg": score.L2_deg, "L2_sq_deg": score.L2_sq_deg}, data.effort, data.position[-1]
 
 
 def run_sweep_task(run: SweepRun, design_text: str = "") -> dict[str, Any]:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
-import platform
 import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -36,6 +35,7 @@ from ..synthesis.report.table5 import table5
 from .config import experiment_parameters
 from .domain import private_domain
 from .inprocess import RunSpec, recorder_factory, run_experiment
+from .machine import machine
 from .processes import run_in_processes
 
 __all__ = ["MARKER", "StudyOptions", "StudyRun", "StudyResult", "prepare_output", "run_design",
@@ -259,8 +259,7 @@ def run_study(options: StudyOptions, log: Callable[[str], None],
                   "laws": list(options.laws), "disturbances": list(options.disturbances), "storage": options.storage,
                   "wall_time_s": round(total, 3), "design_time_s": round(design_time, 3),
                   "runs_time_s": round(runs_time, 3), "scoring_time_s": round(scoring_time, 3), "jobs": options.jobs,
-                  "machine": {"python": platform.python_version(), "platform": platform.platform(),
-                              "processor": platform.processor() or platform.machine()}},
+                  "machine": machine()},
         "design": {"file": str(design_file), "table5": t5_data},
         "runs": runs,
         "scores": [s.record() for s in scores],

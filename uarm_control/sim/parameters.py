@@ -113,13 +113,6 @@ def _whole(value: Any, name: str) -> int:
     return int(value)
 
 
-def _unless_nominal(scale: Any) -> tuple[float, ...] | None:
-    """A link scale as the rig takes it: ``None`` when absent or all ones (the nominal links)."""
-    if scale is None or all(float(v) == 1.0 for v in scale):
-        return None
-    return tuple(float(v) for v in scale)
-
-
 def rig_from(values: Mapping[str, Any]) -> RigSimulator:
     """The rig of the plant parameters ``values`` (``model`` and every :func:`plant_parameter_specs` name).
 
@@ -140,8 +133,7 @@ def rig_from(values: Mapping[str, Any]) -> RigSimulator:
     config = RigConfig(
         model=model_name, rate_hz=float(values["rate_hz"]), substeps=int(values["substeps"]),
         ideal=bool(values["ideal"]), gravity=float(values["gravity"]), payload_mass=float(values["payload_mass"]),
-        link_mass_scale=_unless_nominal(values.get("link_mass_scale")),
-        link_inertia_scale=_unless_nominal(values.get("link_inertia_scale")),
+        link_mass_scale=tuple(values["link_mass_scale"]), link_inertia_scale=tuple(values["link_inertia_scale"]),
         friction_viscous=tuple(values["friction_viscous"]), friction_coulomb=tuple(values["friction_coulomb"]),
         friction_static=tuple(values["friction_static"]),
         friction_stribeck_velocity=float(values["friction_stribeck_velocity"]),
