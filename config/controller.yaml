@@ -15,5 +15,6 @@ uarm_controller:
     coupling_floor: 0.02         # kg m^2, guard on |M_21| in phase 1
     start_after_subscribers: 0   # start only once this many nodes listen to the reference
     hold_after_done: true
-    state_timeout: 1.0           # s wall: no plant state for this long while running -> fault (phase 255)
-    brake_answer_timeout: 10.0   # s wall: a brake call unanswered this long -> fault
+    state_timeout: 0.0           # realtime rigs, opt-in (s wall): an alive plant silent this long -> fault; 0 = off
+    brake_answer_timeout: 0.0    # opt-in (s wall): a brake call unanswered this long -> fault; 0 = off
+    # a dead plant (gone from the ROS graph) always faults the run (phase 255), within ~2 s

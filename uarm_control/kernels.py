@@ -506,9 +506,14 @@ def state_space_step(A, B, C, D, x, y, u):
     x[:] = x_new
 
 
+_warm = False
+
+
 def warm_up() -> None:
-    """Call every kernel once (loads them from numba's cache, or compiles and caches them)."""
-    if not AVAILABLE:
+    """Call every kernel once (loads them from numba's cache, or compiles and caches them); later
+    calls in the same process do nothing."""
+    global _warm
+    if not AVAILABLE or _warm:
         return
     k = np.zeros(MODEL_CONSTANTS)
     k[:3] = 1.0
@@ -521,3 +526,4 @@ def warm_up() -> None:
                        np.zeros(6), np.ones(4), np.zeros(2), True, 0.0, np.zeros(8))
     state_space_step(np.eye(2), np.ones((2, 2)), np.ones((2, 2)), np.ones((2, 2)), np.zeros(2), np.ones(2),
                      np.zeros(2))
+    _warm = True

@@ -33,8 +33,8 @@ __all__ = ["SweepRun", "run_sweep_task", "design_path", "judge"]
 
 #: One run at a time per process (a Dask worker with several threads still runs them in turn).
 _RUN_LOCK = threading.Lock()
-#: Wall-clock limit of one run (s); a run takes about 3 s on a 2-core Xeon.
-RUN_TIMEOUT = 300.0
+#: Hang detector of one run (wall s without plant-time progress); not a speed limit.
+RUN_STALL_TIMEOUT = 120.0
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ class SweepRun:
     """The disturbance node's parameters (``profile`` set)."""
     bag: str = ""
     """Where to keep the bag; ``""``: a temporary bag, deleted once scored."""
-    timeout: float = RUN_TIMEOUT
+    stall_timeout: float = RUN_STALL_TIMEOUT
 
     @property
     def label(self) -> str:
@@ -145,7 +145,7 @@ def run_sweep_task(run: SweepRun, design_text: str = "") -> dict[str, Any]:
             recorder = recorder_factory(bag, controller=run.law, disturbance=run.disturbance,
                                         design_file=controller.get("design_file", ""))
             with private_domain() as domain:
-                outcome = run_experiment(RunSpec(parameters, timeout=run.timeout), domain_id=domain,
+                outcome = run_experiment(RunSpec(parameters, stall_timeout=run.stall_timeout), domain_id=domain,
                                          extra_nodes=[recorder], quiet=True, raise_on_fault=False)
             faulted = outcome.final_phase == Phase.FAULT
             fault_reason = (outcome.fault_reason or "fault") if faulted else ""

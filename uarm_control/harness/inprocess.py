@@ -49,8 +49,9 @@ class RunSpec:
     """What to run: the nodes' parameters (law and disturbance profile included) and a time limit."""
 
     parameters: ExperimentParameters = field(default_factory=ExperimentParameters)
-    timeout: float = 300.0
-    """Wall-clock limit (s) of the whole run."""
+    stall_timeout: float = 120.0
+    """Hang detector (wall s): the run fails when the plant's time has not advanced for this long.
+    Not a speed limit: a live lockstep run advances a period per answer, however slow the machine."""
 
     @property
     def label(self) -> str:
@@ -69,6 +70,22 @@ class RunOutcome:
     wall_time: float
     final_positions: list[float]
     fault_reason: str = ""
+
+
+class _StallDetector:
+    """True once a counter has not moved for ``limit`` wall seconds."""
+
+    def __init__(self, limit: float) -> None:
+        self.limit = float(limit)
+        self._value: int | None = None
+        self._since = time.monotonic()
+
+    def stalled(self, value: int) -> bool:
+        now = time.monotonic()
+        if value != self._value:
+            self._value, self._since = value, now
+            return False
+        return now - self._since > self.limit
 
 
 def overrides(values: dict[str, Any]) -> list[Parameter]:
@@ -100,7 +117,8 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
     called now and then. ``quiet`` keeps the nodes' informational log lines out of the terminal
     (warnings and errors still show). Raises ``RuntimeError`` on a timeout, and on a fault unless
     ``raise_on_fault`` is false (then the outcome's ``final_phase`` is ``Phase.FAULT`` and
-    ``fault_reason`` says why).
+    ``fault_reason`` says why). No wall-clock limit applies to the run as a whole: only a hang
+    (no plant-time progress for ``spec.stall_timeout``) ends it early.
     """
     if quiet:
         for name in (PLANT_NODE, PLANT_SERVICES_NODE, CONTROLLER_NODE, DISTURBANCE_NODE, RECORDER_NODE):
@@ -121,18 +139,19 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
         for node in nodes:
             executor.add_node(node)
         wall0 = time.monotonic()
-        deadline = wall0 + spec.timeout
+        stall = _StallDetector(spec.stall_timeout)
         while not plant.rules.stamped_disturbance_seen:  # the disturbance node answered state 0
-            if time.monotonic() > deadline:
-                raise RuntimeError("the disturbance node never answered the plant")
+            if stall.stalled(plant.rules.steps_taken):
+                raise RuntimeError(f"the disturbance node never answered the plant ({spec.stall_timeout:g} s)")
             executor.spin_once(timeout_sec=0.02)
         controller = ControllerNode(context=context, parameter_overrides=overrides(
             {**p.controller, "hold_after_done": False}))
         nodes.append(controller)
         executor.add_node(controller)
         while not controller.finished.done():
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"run {spec.label} timed out at plant time {plant.sim.time:.3f} s")
+            if stall.stalled(plant.rules.steps_taken):
+                raise RuntimeError(f"run {spec.label} hung at plant time {plant.sim.time:.3f} s: no progress "
+                                   f"for {spec.stall_timeout:g} s")
             executor.spin_until_future_complete(controller.finished, timeout_sec=0.25)
             if on_progress is not None:
                 on_progress(plant.sim.time)

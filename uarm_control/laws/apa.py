@@ -41,6 +41,7 @@ from ..contract import UARM_JOINTS, Phase
 from ..models import RobotModel
 from .computed_torque import CompiledComputedTorque, PdGains, computed_torque
 from .robust import RobustController, robust_correction
+from .supervision import FaultReason
 from .trajectory import QuinticSegment
 
 #: The UArm II's joints, base to tip.
@@ -214,7 +215,7 @@ class ApaExperiment:
             if pending is None:
                 continue
             if pending.result is not None and not pending.result[0]:
-                self._fault(f"{joint} brake request refused: {pending.result[1]}")
+                self._fault(FaultReason.BRAKE_REFUSED.text(f"{joint}: {pending.result[1]}"))
                 return False
             if t + _EPS < pending.deadline:
                 ready = False

@@ -27,6 +27,7 @@ from ..contract import (
     UARM2,
     UARM_JOINTS,
     ParameterSpec,
+    check_rate,
 )
 from ..models import build_model
 from ..synthesis.robotic_hinf import load_design_case, robotic_hinf_design
@@ -62,9 +63,11 @@ CONTROLLER_PARAMETERS: tuple[ParameterSpec, ...] = (
                   f"start only once {REFERENCE} has this many subscribers (e.g. a recorder)"),
     ParameterSpec("hold_after_done", True,
                   "after final_time keep holding the targets; false: stop answering (a lockstep run ends at T_f)"),
-    ParameterSpec("state_timeout", 1.0, "fault (phase 255, zero torque, brakes requested) when no plant state "
-                                        "arrives for this long while running (wall s)"),
-    ParameterSpec("brake_answer_timeout", 10.0, "fault when a brake service call stays unanswered this long (wall s)"),
+    ParameterSpec("state_timeout", 0.0, "realtime rigs, opt-in: fault when an alive plant sends no new state for this "
+                                        "long (wall s, counted only while this node is free); 0 = off. A dead plant "
+                                        "(gone from the ROS graph) faults the run in both modes whatever this is"),
+    ParameterSpec("brake_answer_timeout", 0.0, "opt-in: fault when a brake call stays unanswered this long (wall s, "
+                                               "counted only while this node is free); 0 = off"),
     ParameterSpec("kernel", kernels.AUTO, "the APA law's computed torque and discrete controllers: compiled (numba), "
                                           "python (the reference) or auto (compiled when numba imports)"),
     # -- law chen_hinf (seed 001) on a fully actuated model ------------------------------------
@@ -102,17 +105,17 @@ DISTURBANCE_PARAMETERS: tuple[ParameterSpec, ...] = (
 
 
 def control_period(values: Mapping[str, Any]) -> tuple[int, float]:
-    """``(period in whole ns, period in s)`` from ``rate_hz``; ``ValueError`` unless it is > 0."""
-    rate = float(values["rate_hz"])
-    if not (rate > 0.0 and math.isfinite(rate)):
-        raise ValueError(f"rate_hz must be a positive number, got {values['rate_hz']!r}")
+    """``(period in whole ns, period in s)`` from ``rate_hz``; ``ValueError`` unless it is within
+    :data:`~uarm_control.sim.parameters.RATE_RANGE_HZ`."""
+    rate = check_rate(values["rate_hz"])
     period_ns = round(1e9 / rate)
     return period_ns, period_ns * 1e-9
 
 
 #: Controller parameters that must be positive and finite (checked at start-up, with the name).
-POSITIVE_CONTROLLER_PARAMETERS = ("rate_hz", "state_timeout", "brake_answer_timeout", "final_time",
-                                  "brake_settle_time")
+POSITIVE_CONTROLLER_PARAMETERS = ("final_time", "brake_settle_time")
+#: Controller parameters that must be ≥ 0 (0: off).
+OPTIONAL_CONTROLLER_TIMEOUTS = ("state_timeout", "brake_answer_timeout")
 
 
 def controller_experiment_from(values: Mapping[str, Any]) -> ApaExperiment | TrackingExperiment:
@@ -122,6 +125,11 @@ def controller_experiment_from(values: Mapping[str, Any]) -> ApaExperiment | Tra
         value = values.get(name)
         if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a positive number, got {value!r}")
+    check_rate(values["rate_hz"])
+    for name in OPTIONAL_CONTROLLER_TIMEOUTS:
+        value = values.get(name)
+        if value is not None and not (isinstance(value, (int, float)) and not math.isnan(value) and value >= 0):
+            raise ValueError(f"{name} must be >= 0 (0: off), got {value!r}")
     if values["law"] == CHEN_HINF:
         return tracking_experiment_from(values)
     if values["law"] in SEED004_METHODS:

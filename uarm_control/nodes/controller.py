@@ -20,12 +20,21 @@ experiment they build are in :mod:`uarm_control.laws.parameters`; the brake-ackn
 in :func:`uarm_control.sim.lockstep.requests_registered`. Without ``autostart`` the
 experiment starts at the first state after a call of ``/uarm/controller/start``. If the plant's
 stamps go backwards (``/uarm/reset``) the experiment is reset too.
+
+Supervision (:mod:`uarm_control.laws.supervision`): a plant that leaves the ROS graph faults the run
+in both modes; no wall-clock timeout faults a plant that is alive but slow (``state_timeout`` and
+``brake_answer_timeout`` are opt-in for realtime rigs and never count time this node was blocked).
+The fault path never raises: phase 255, zero torque, and an engage request to every brake of the
+experiment's joints, sent as soon as (and whenever) the brake service is there. Every callback is
+guarded: an unexpected error is logged with its traceback and faults the run instead of killing the node.
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
-from typing import Any
+import traceback
+from typing import Any, Callable, TypeVar
 
 from rclpy.clock import Clock, ClockType
 from rclpy.task import Future
@@ -40,13 +49,16 @@ from ..contract import (
     JOINT_STATES,
     PHASE,
     REFERENCE,
+    REFERENCE_PHASE_PREFIX,
     RESET_SERVICE,
     START_SERVICE,
     Phase,
     brake_service,
 )
+from .. import kernels
 from ..laws.apa import ControlOutput
 from ..laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
+from ..laws.supervision import FaultReason, PlantWatch, SilenceClock
 from ..sim.lockstep import (
     ActuatorStatus,
     StampGate,
@@ -58,16 +70,37 @@ from .common import (
     LATCHED_QOS,
     LATEST_QOS,
     RELIABLE_QOS,
+    SERVICE_QOS,
     ContractNode,
     declare_parameters,
     ns_from_stamp,
     read_state,
+    refuse_undeclared_overrides,
     run_node,
+    warm_kernels,
 )
 
 NODE_NAME = CONTROLLER_NODE
 #: The phases in which the controller supervises the plant.
 RUNNING = (Phase.PHASE1, Phase.PHASE2)
+#: How often the ROS graph is asked whether the plant is still there (wall s).
+GRAPH_CHECK_PERIOD = 0.1
+
+_Callback = TypeVar("_Callback", bound=Callable[..., Any])
+
+
+def _guarded(callback: _Callback) -> _Callback:
+    """A callback that never raises: an unexpected error is logged and faults the run."""
+    @functools.wraps(callback)
+    def run(self: "ControllerNode", *args: Any) -> Any:
+        try:
+            return callback(self, *args)
+        except Exception as error:  # noqa: BLE001 - a node never dies of one callback
+            self.get_logger().error(f"{callback.__name__}: {error!r}\n{traceback.format_exc()}",
+                                    throttle_duration_sec=1.0)
+            self._fault(FaultReason.INTERNAL_ERROR.text(f"{callback.__name__}: {error!r}"))
+            return args[-1] if args and callback.__name__ == "_on_start" else None
+    return run  # type: ignore[return-value]
 
 
 class ControllerNode(ContractNode):
@@ -88,26 +121,40 @@ class ControllerNode(ContractNode):
         self.rejected_states = 0
         self.state_timeout = float(p["state_timeout"])
         self.brake_answer_timeout = float(p["brake_answer_timeout"])
-        self._last_state_wall = time.monotonic()
+        #: Silence of the plant in free wall time (``state_timeout``, opt-in).
+        self._state_clock = SilenceClock(time.monotonic())
+        #: The plant's ``/joint_states`` publishers at the start of the run (gone: fault).
+        self.plant_watch = PlantWatch()
+        self._next_graph_check = 0.0
         self._resets: int | None = None
         self._absorb_next_reset = False  # a reset already seen as plant time going backwards
-        self._fault_brake_clients: dict[str, Any] = {}
         self._last_stamp_ns: int | None = None
         self._waiting: JointStateData | None = None
         self._published_phase: int | None = None
-        self._requests: dict[str, tuple[bool, object, float]] = {}  # joint -> (engage, future or None, sent wall)
+        # joint -> (engage, future or None, clock of the unanswered call)
+        self._requests: dict[str, tuple[bool, Any, SilenceClock]] = {}
+        #: Joints whose fault-time engage request is still to be sent (their service not there yet).
+        self.fault_brakes_pending: set[str] = set()
+        #: Joints whose fault-time engage request was sent.
+        self.fault_brakes_sent: set[str] = set()
         self._names: tuple[str, ...] | None = None
         self._index: list[int] = []
         self._actuators: ActuatorStatus | None = None
         self._held_command: tuple[int, dict[str, bool], list[float]] | None = None  # stamp, requests, torque
 
+        refuse_undeclared_overrides(self)
+        warm_kernels(p["kernel"])  # before the first state: a compile must not stall the first answer
+
         self._command_pub = self.create_publisher(Float64MultiArray, COMMANDS, RELIABLE_QOS)
         self._reference_pub = self.create_publisher(JointState, REFERENCE, RELIABLE_QOS)
         self._phase_pub = self.create_publisher(UInt8, PHASE, LATCHED_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS, raw=True)
+        self._state_sub = self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS, raw=True)
         self.create_subscription(JointState, ACTUATORS, self._on_actuators, LATCHED_QOS)
-        self._brake_clients = {j: self.create_client(SetBool, brake_service(j)) for j in self.experiment.brake_joints}
-        self.create_service(Trigger, START_SERVICE, self._on_start)
+        # one client per joint of the experiment, made now: the fault path creates nothing
+        self._joint_brake_clients = {j: self.create_client(SetBool, brake_service(j), qos_profile=SERVICE_QOS)
+                         for j in self.experiment.joints}
+        self._brake_clients = {j: self._joint_brake_clients[j] for j in self.experiment.brake_joints}
+        self.create_service(Trigger, START_SERVICE, self._on_start, qos_profile=SERVICE_QOS)
         self.create_timer(0.01, self._poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # the hot path's messages, serialized (uarm_control.wire): one writer per layout
         self._command_writer: ArrayWriter | None = None
@@ -136,8 +183,11 @@ class ControllerNode(ContractNode):
         self._held_command = None
         self._start_requested = self.autostart
         self.gate.forget()
+        self.plant_watch.stop()
+        self.fault_brakes_pending.clear()
         self._publish_phase(Phase.IDLE)
 
+    @_guarded
     def _on_state(self, data: bytes) -> None:
         msg, problem = read_state(data, self.experiment.joints)  # before the gate: junk never moves it
         if problem is not None:
@@ -147,7 +197,7 @@ class ControllerNode(ContractNode):
         stamp = msg.stamp_ns
         if not self.gate.first_time(stamp):
             return
-        self._last_state_wall = time.monotonic()
+        self._state_clock.heard(time.monotonic())
         if self._last_stamp_ns is not None and stamp < self._last_stamp_ns:
             self._restart("plant time went backwards (reset)")
             self._absorb_next_reset = True
@@ -168,6 +218,7 @@ class ControllerNode(ContractNode):
             return False
         return self._reference_pub.get_subscription_count() >= self.start_after_subscribers
 
+    @_guarded
     def _on_actuators(self, msg: JointState) -> None:
         try:
             resets = ActuatorStatus.resets_from(msg.header.frame_id)
@@ -193,44 +244,79 @@ class ControllerNode(ContractNode):
             brakes, motors = self.experiment.expected_actuators(status.stamp_ns * 1e-9)
             reason = actuator_fault(status, brakes, motors)
             if reason is not None:
-                self._fault(reason)
+                self._fault(FaultReason.ACTUATOR_CHANGED.text(reason))
                 return
         self._release_held_command()
 
     # -- supervision --------------------------------------------------------------------------------
     def _fault(self, reason: str) -> None:
-        """Stop the run: phase 255, zero torque, every brake of the experiment's joints requested."""
-        if self.experiment.phase == Phase.FAULT:
-            return
-        self.experiment.fault(reason)
-        self.get_logger().error(f"fault: {reason}; zero torque, brakes requested")
-        self._publish_phase(Phase.FAULT)
-        self._held_command = None
-        if self._names is not None:
-            self._publish_command([0.0] * len(self._names), self._last_stamp_ns)
-        for joint in self.experiment.joints:
-            client = self._brake_clients.get(joint) or self._fault_brake_clients.get(joint)
-            if client is None:
-                client = self._fault_brake_clients[joint] = self.create_client(SetBool, brake_service(joint))
+        """Stop the run: phase 255, zero torque, every brake of the experiment's joints requested.
+        Never raises (each step is tried on its own and a failure logged)."""
+        try:
+            if self.experiment.phase == Phase.FAULT and self._published_phase == Phase.FAULT:
+                return
+            self.experiment.fault(reason)
+            self._held_command = None
+            self._waiting = None
+            self.fault_brakes_pending = set(self.experiment.joints)
+            self.get_logger().error(f"fault: {self.experiment.fault_reason}; zero torque, brakes requested")
+        except Exception as error:  # noqa: BLE001 - the fault path must not raise
+            self.get_logger().error(f"fault handling: {error!r}")
+        for step in (lambda: self._publish_phase(Phase.FAULT),
+                     lambda: self._names is not None and self._publish_command([0.0] * len(self._names),
+                                                                               self._last_stamp_ns),
+                     self._send_fault_brakes):
+            try:
+                step()
+            except Exception as error:  # noqa: BLE001 - e.g. a context shutting down under us
+                self.get_logger().error(f"fault handling: {error!r}")
+
+    def _send_fault_brakes(self) -> None:
+        """Send the engage request of every joint whose brake service is there (the rest later)."""
+        for joint in sorted(self.fault_brakes_pending):
+            client = self._joint_brake_clients[joint]
             if client.service_is_ready():
                 client.call_async(SetBool.Request(data=True))
+                self.fault_brakes_pending.discard(joint)
+                self.fault_brakes_sent.add(joint)
+
+    def _plant_publishers(self) -> list[bytes]:
+        """DDS endpoint ids of the ``/joint_states`` publishers in the graph now."""
+        return [bytes(info.endpoint_gid) for info in self.get_publishers_info_by_topic(self._state_sub.topic_name)]
 
     def _supervise(self) -> None:
-        """Timer: faults for a silent plant or an unanswered brake call."""
+        """Timer: faults for a plant gone from the graph, and the opt-in silence and brake timeouts."""
+        now = time.monotonic()
+        silence = self._state_clock.tick(now)
+        for _, future, clock in self._requests.values():
+            if future is not None and not future.done():
+                clock.tick(now)
         if self.experiment.phase not in RUNNING:
             return
-        now = time.monotonic()
-        if now - self._last_state_wall > self.state_timeout:
-            self._fault(f"no plant state on {JOINT_STATES} for {now - self._last_state_wall:.2f} s "
-                        f"(state_timeout {self.state_timeout:g} s)")
+        if now >= self._next_graph_check:
+            self._next_graph_check = now + GRAPH_CHECK_PERIOD
+            present = self._plant_publishers()
+            if not self.plant_watch.watching:
+                self.plant_watch.start(present)
+            elif self.plant_watch.gone(present):
+                self._fault(FaultReason.PLANT_GONE.text(f"no {JOINT_STATES} publisher of the run is left"))
+                return
+        if self._state_clock.exceeds(self.state_timeout):
+            self._fault(FaultReason.PLANT_SILENT.text(
+                f"none on {JOINT_STATES} for {silence:.2f} s (state_timeout {self.state_timeout:g} s)"))
             return
-        for joint, (_, future, sent) in self._requests.items():
-            if future is not None and not future.done() and now - sent > self.brake_answer_timeout:
-                self._fault(f"no answer from {brake_service(joint)} for {now - sent:.1f} s")
+        for joint, (_, future, clock) in self._requests.items():
+            if future is not None and not future.done() and clock.exceeds(self.brake_answer_timeout):
+                self._fault(FaultReason.BRAKE_UNANSWERED.text(
+                    f"{brake_service(joint)} silent for {clock.silent:.1f} s "
+                    f"(brake_answer_timeout {self.brake_answer_timeout:g} s)"))
                 return
 
+    @_guarded
     def _poll(self) -> None:
-        """Timer: send brake requests whose service appeared, collect answers, retry a held state."""
+        """Timer: supervise, send brake requests whose service appeared, collect answers, retry a held state."""
+        if self.fault_brakes_pending:
+            self._send_fault_brakes()
         self._supervise()
         self._collect_brake_answers()
         self._release_held_command()
@@ -250,19 +336,20 @@ class ControllerNode(ContractNode):
     # -- brakes -------------------------------------------------------------------------------------
     def _send_brake_requests(self, output: ControlOutput) -> None:
         for request in output.brake_requests:
-            self._requests[request.joint] = (request.engage, None, time.monotonic())
+            self._requests[request.joint] = (request.engage, None, SilenceClock(time.monotonic()))
         for joint, (engage, future, _) in self._requests.items():
             client = self._brake_clients[joint]
             if future is None and client.service_is_ready():
-                self._requests[joint] = (engage, client.call_async(SetBool.Request(data=engage)), time.monotonic())
+                self._requests[joint] = (engage, client.call_async(SetBool.Request(data=engage)),
+                                         SilenceClock(time.monotonic()))
 
     def _collect_brake_answers(self) -> None:
-        for joint, (engage, future, sent) in list(self._requests.items()):
+        for joint, (engage, future, _) in list(self._requests.items()):
             if future is None:
                 client = self._brake_clients[joint]
                 if client.service_is_ready():
                     self._requests[joint] = (engage, client.call_async(SetBool.Request(data=engage)),
-                                             time.monotonic())
+                                             SilenceClock(time.monotonic()))
                 continue
             if future.done():
                 del self._requests[joint]
@@ -296,17 +383,18 @@ class ControllerNode(ContractNode):
         if output is None:
             return  # a brake answer is due: hold this state until it arrives (the timer retries)
         self._waiting = None
+        if output.phase == Phase.FAULT:  # the experiment faulted itself (a refused brake request)
+            self._fault(self.experiment.fault_reason)
+            return
         self._send_brake_requests(output)
         if output.phase != self._published_phase:
             self._publish_phase(output.phase)
-            if output.phase == Phase.FAULT:
-                self.get_logger().error(f"fault: {self.experiment.fault_reason}")
         if output.reference_joints:
             self._publish_reference(stamp, output)
         if output.phase == Phase.DONE and not self.hold_after_done:
             return  # the experiment is over: no more commands (a lockstep plant stops here)
         if not all(math.isfinite(x) for x in output.torque):
-            self._fault(f"non-finite control output {output.torque} at t={stamp * 1e-9:.4f} s")
+            self._fault(FaultReason.NONFINITE_OUTPUT.text(f"{output.torque} at t={stamp * 1e-9:.4f} s"))
             return
         torque = [0.0] * len(self._names)
         for i, value in zip(self._index, output.torque):
@@ -318,12 +406,14 @@ class ControllerNode(ContractNode):
         self._publish_command(torque, stamp)
 
     def _publish_reference(self, stamp_ns: int, output: ControlOutput) -> None:
-        """``/uarm/controller/reference`` for the state stamped ``stamp_ns`` (effort empty)."""
+        """``/uarm/controller/reference`` for the state stamped ``stamp_ns`` (effort empty; ``frame_id``
+        ``phase=<n>``)."""
         position, velocity = output.reference_position, output.reference_velocity
-        key = (tuple(output.reference_joints), len(position), len(velocity))
+        key = (tuple(output.reference_joints), len(position), len(velocity), int(output.phase))
         writer = self._reference_writers.get(key)
-        if writer is None:
-            writer = self._reference_writers[key] = JointStateWriter(key[0], lengths=(key[1], key[2], 0))
+        if writer is None:  # frame_id "phase=<n>": the phase in which this state was answered
+            writer = self._reference_writers[key] = JointStateWriter(
+                key[0], frame_id=f"{REFERENCE_PHASE_PREFIX}{key[3]}", lengths=(key[1], key[2], 0))
         self._reference_pub.publish(writer.pack(stamp_ns, position, velocity, ()))
 
     def _publish_command(self, torque: list[float], stamp_ns: int | None) -> None:
