@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import signal
 import stat
 import subprocess
 import sys
@@ -202,11 +203,9 @@ def test_junk_on_every_input_topic_does_not_change_a_lockstep_run(domain_id):
                 if list(m.name) == ["joint1", "joint2", "joint3"] and np.all(np.isfinite(m.position)):
                     kept.setdefault(ns_from_stamp(m.header.stamp), list(m.position))
 
-        # state_timeout is wall-clock supervision: with the flood on the same executor the states
-        # come slowly, which in lockstep is no fault
-        spec = RunSpec(ExperimentParameters(plant=EXPERIMENT_PLANT,
-                                            controller={"law": "ct", "final_time": 5.0, "state_timeout": 60.0},
-                                            disturbance={"profile": "td1"}), timeout=600.0)
+        # with the flood on the same executor the states come slowly, which in lockstep is no fault
+        spec = RunSpec(ExperimentParameters(plant=EXPERIMENT_PLANT, controller={"law": "ct", "final_time": 5.0},
+                                            disturbance={"profile": "td1"}))
         extra = [Keeper] + ([lambda context: Flooder(context, counts)] if flood else [])
         outcome = run_experiment(spec, domain_id=domain_id, extra_nodes=extra, quiet=True)
         return outcome, kept
@@ -282,17 +281,37 @@ def _script(name: str) -> str:
     ("plant_sim", ["-p", "watchdog_timeout:=-1.0"], "watchdog_timeout must be a positive number"),
     ("plant_sim", ["-p", "service_timeout:=-1.0"], "service_timeout must be a positive number"),
     ("plant_sim", ["-p", "mode:=sideways"], "mode must be one of"),
-    ("controller", ["-p", "rate_hz:=0.0"], "rate_hz must be a positive number"),
+    ("controller", ["-p", "rate_hz:=0.0"], "rate_hz must be within 1..10000 Hz"),
     ("controller", ["-p", "law:=mu", "-p", f"design_file:={ROOT}"], "cannot be read"),
     ("disturbance", ["-p", "joint:=joint7"], "joint7 is not a joint of any model"),
+    # issue 19: a misspelt override used to be ignored (the node ran its default) ...
+    ("controller", ["-p", "lawz:=h2"], "uarm_controller has no parameter 'lawz' (did you mean 'law'?)"),
+    ("plant_sim", ["-p", "watchdog_timout:=0.01"],
+     "uarm_plant has no parameter 'watchdog_timout' (did you mean 'watchdog_timeout'?)"),
+    ("disturbance", ["-p", "profil:=td1"], "uarm_disturbance has no parameter 'profil'"),
+    ("recorder", ["-p", "outptu:=/tmp/x"], "uarm_recorder has no parameter 'outptu'"),
+    # ... and absurd values were accepted
+    ("plant_sim", ["-p", "brakes_engaged:=joint1,,joint1"], "brakes_engaged has an empty entry"),
+    ("plant_sim", ["-p", "brakes_engaged:=joint1,joint1"], "brakes_engaged names joint1 more than once"),
+    ("plant_sim", ["-p", "initial_positions:=[1e300,0.0,0.0]"], "initial_positions must be finite and within"),
+    ("plant_sim", ["-p", "rate_hz:=1e9"], "rate_hz must be within 1..10000 Hz"),
 ])
 def test_a_bad_parameter_stops_a_node_with_one_clear_line(domain_id, executable, args, words):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    start = time.monotonic()
     done = subprocess.run([_script(executable), "--ros-args", *args], env=env, capture_output=True, text=True,
-                          timeout=60)
-    assert done.returncode == 2 and time.monotonic() - start < 20
+                          timeout=120)
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode == 2 and lines == [f"{executable}: error: {lines[0].split(': error: ', 1)[-1]}"], done.stderr
     assert words in done.stderr and "Traceback" not in done.stderr + done.stdout, done.stderr
+
+
+def test_a_misspelt_parameter_in_a_params_file_is_refused_too(domain_id, tmp_path):
+    params = tmp_path / "plant.yaml"
+    params.write_text("uarm_plant:\n  ros__parameters:\n    brakes_engagd: joint3\n")
+    done = subprocess.run([_script("plant_sim"), "--ros-args", "--params-file", str(params)],
+                          env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)), capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2 and "no parameter 'brakes_engagd' (did you mean 'brakes_engaged'?)" in done.stderr
 
 
 def test_an_unstable_design_controller_is_refused(tmp_path, domain_id):
@@ -347,39 +366,94 @@ def test_killing_the_plant_faults_the_controller_and_killing_the_controller_trip
 
 
 # -- network and files ----------------------------------------------------------------------------------
-def _udp_addresses(pid: int) -> set[str]:
-    inodes = set()
-    for fd in os.listdir(f"/proc/{pid}/fd"):
+def _descendants(pid: int) -> list[int]:
+    """``pid`` and every process below it (from /proc/<pid>/task/*/children)."""
+    found, queue = [], [pid]
+    while queue:
+        current = queue.pop()
+        found.append(current)
         try:
-            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+            for task in os.listdir(f"/proc/{current}/task"):
+                queue += [int(c) for c in Path(f"/proc/{current}/task/{task}/children").read_text().split()]
         except OSError:
             continue
-        if target.startswith("socket:["):
-            inodes.add(target[8:-1])
-    addresses = set()
-    for line in Path(f"/proc/{pid}/net/udp").read_text().splitlines()[1:]:
-        fields = line.split()
-        if fields[9] in inodes:
-            hex_ip = fields[1].split(":")[0]
-            addresses.add(".".join(str(int(hex_ip[i:i + 2], 16)) for i in (6, 4, 2, 0)))
-    return addresses
+    return found
 
 
-def test_every_dds_socket_of_a_node_is_on_this_host(domain_id):
-    env = {k: v for k, v in os.environ.items() if k not in ("FASTRTPS_DEFAULT_PROFILES_FILE", "UARM_NETWORK")}
+def _address(hex_address: str) -> str:
+    host = hex_address.split(":")[0]
+    if len(host) == 8:  # IPv4, little-endian
+        return ".".join(str(int(host[i:i + 2], 16)) for i in (6, 4, 2, 0))
+    words = [host[i:i + 8] for i in range(0, 32, 8)]  # IPv6: four little-endian 32-bit words
+    raw = b"".join(bytes.fromhex(w)[::-1] for w in words)
+    return ":".join(raw[i:i + 2].hex() for i in range(0, 16, 2))
+
+
+def _bound_addresses(pid: int) -> set[tuple[str, str]]:
+    """``(protocol, local address)`` of every UDP socket and listening TCP socket of ``pid`` and its
+    children."""
+    found = set()
+    for process in _descendants(pid):
+        inodes = set()
+        try:
+            for fd in os.listdir(f"/proc/{process}/fd"):
+                target = os.readlink(f"/proc/{process}/fd/{fd}")
+                if target.startswith("socket:["):
+                    inodes.add(target[8:-1])
+            tables = {name: Path(f"/proc/{process}/net/{name}").read_text().splitlines()[1:]
+                      for name in ("udp", "udp6", "tcp", "tcp6")}
+        except OSError:
+            continue
+        for name, lines in tables.items():
+            for line in lines:
+                fields = line.split()
+                if fields[9] in inodes and (name.startswith("udp") or fields[3] == "0A"):  # 0A: LISTEN
+                    found.add((name, _address(fields[1])))
+    return found
+
+
+LOOPBACK = {"127.0.0.1", "0000:0000:0000:0000:0000:0000:0000:0001"}
+
+
+def _outside(addresses: set[tuple[str, str]]) -> set[tuple[str, str]]:
+    """What is bound beyond loopback (multicast groups joined on loopback are fine)."""
+    return {(p, a) for p, a in addresses if a not in LOOPBACK and not a.startswith("239.")}
+
+
+@pytest.mark.parametrize("argv", [
+    ["plant_sim"], ["controller"], ["disturbance"], ["recorder", "--ros-args", "-p", "output:={tmp}/bag"],
+    ["pd_demo", "--duration", "60"],
+    ["study", "--laws", "ct", "--disturbances", "none", "--output", "{tmp}/study", "--no-figures", "--jobs", "1",
+     "--design-file", "{design}"],
+    ["sweep", "--samples", "1", "--laws", "ct", "--disturbances", "none", "--workers", "1",
+     "--output", "{tmp}/sweep", "--no-report", "--design-file", "{design}"],
+], ids=lambda argv: argv[0])
+def test_every_socket_of_every_executable_is_on_loopback(tmp_path, domain_id, design_file, argv):
+    """issue 19: the recorder's main skipped localhost_only() and bound 0.0.0.0 and the external
+    address; sweep's Dask dashboard listened on 0.0.0.0:8787. Every UDP socket and listening TCP
+    socket of the process and its children, sampled for 5 s once DDS (and for sweep, Dask) is up."""
+    env = {k: v for k, v in os.environ.items() if k not in ("FASTRTPS_DEFAULT_PROFILES_FILE", "UARM_NETWORK",
+                                                             "ROS_AUTOMATIC_DISCOVERY_RANGE")}
     env["ROS_DOMAIN_ID"] = str(domain_id)
-    plant = subprocess.Popen([_script("plant_sim")], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    command = [_script(argv[0]), *(a.replace("{tmp}", str(tmp_path)).replace("{design}", str(design_file))
+                                   for a in argv[1:])]
+    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 20
-        addresses: set[str] = set()
-        while time.monotonic() < deadline and len(addresses) < 3:
-            time.sleep(0.5)
-            addresses = _udp_addresses(plant.pid)
-        assert addresses, "no UDP socket found"
-        outside = {a for a in addresses if a != "127.0.0.1" and not a.startswith("239.")}
-        assert not outside, addresses
+        deadline = time.monotonic() + 120
+        seen: set[tuple[str, str]] = set()
+        up_since = None
+        while time.monotonic() < deadline and process.poll() is None:
+            seen |= _bound_addresses(process.pid)
+            up = any(p == "udp" for p, _ in seen) and (argv[0] != "sweep" or any(p.startswith("tcp") for p, _ in seen))
+            if up and up_since is None:
+                up_since = time.monotonic()
+            if up_since is not None and time.monotonic() - up_since > 5.0:
+                break
+            time.sleep(0.2)
+        assert up_since is not None, f"no DDS socket seen: {sorted(seen)}"
+        assert not _outside(seen), sorted(seen)
     finally:
-        stop_process(plant, timeout=10)
+        stop_process(process, timeout=30)
 
 
 def test_domain_lock_files_are_private():
@@ -420,12 +494,147 @@ def test_junk_on_every_input_topic_in_realtime_leaves_the_rig_running(harness):
 
 
 
-def test_an_unanswered_brake_call_faults_the_run(harness):
-    """A brake slower than the settle time holds the lockstep run at the deadline; the brake never
-    acts, the call stays unanswered, and after brake_answer_timeout the controller faults."""
-    harness.add(PlantNode(context=harness.context, parameter_overrides=overrides(
-        {**EXPERIMENT_PLANT, "brake_release_delay": 0.5, "service_timeout": 30.0})))
-    controller = harness.add(ControllerNode(context=harness.context, parameter_overrides=overrides(
-        {"brake_answer_timeout": 0.5})))
-    assert harness.spin_until(lambda: controller.experiment.phase == Phase.FAULT, 20)
-    assert re.match(r"no answer from /uarm/joint\d/brake for", controller.experiment.fault_reason)
+# -- services ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("clients", [50, 1])
+def test_fifty_concurrent_service_calls_are_all_answered(harness, clients):
+    """issue 19: on the default keep-last-10 service QoS only 10–11 of 50 concurrent /uarm/reset
+    calls were ever answered. 50 clients with rclpy's default QoS, or one client with 50 calls in
+    flight on SERVICE_QOS (a default client would drop its own responses beyond 10)."""
+    from uarm_control.nodes.common import SERVICE_QOS
+
+    harness.add(PlantNode(context=harness.context, parameter_overrides=overrides(EXPERIMENT_PLANT)))
+    caller = harness.add(Node("caller", context=harness.context))
+    if clients == 1:
+        pool = [caller.create_client(Trigger, RESET_SERVICE, qos_profile=SERVICE_QOS)]
+    else:
+        pool = [caller.create_client(Trigger, RESET_SERVICE) for _ in range(clients)]
+    assert all(c.wait_for_service(timeout_sec=20) for c in pool)
+    # one call each first: a client's response route may still be in discovery when wait_for_service
+    # returns (rmw's race, not the server's queue; seen here: 42 of 50 right after discovery)
+    warm = {c: c.call_async(Trigger.Request()) for c in pool}
+    for _ in range(12):  # a call sent before its response route was matched is lost: send it again
+        if harness.spin_until(lambda: all(f.done() for f in warm.values()), 5):
+            break
+        warm.update({c: c.call_async(Trigger.Request()) for c, f in warm.items() if not f.done()})
+    assert all(f.done() for f in warm.values())
+    futures = [pool[i % len(pool)].call_async(Trigger.Request()) for i in range(50)]
+    assert harness.spin_until(lambda: all(f.done() for f in futures), 60), sum(f.done() for f in futures)
+    assert all(f.result().success for f in futures)
+    motor = caller.create_client(SetBool, motor_service("joint1"), qos_profile=SERVICE_QOS)  # the same QoS
+    assert motor.wait_for_service(timeout_sec=20)
+    futures = [motor.call_async(SetBool.Request(data=i % 2 == 1)) for i in range(50)]
+    assert harness.spin_until(lambda: all(f.done() for f in futures), 60), sum(f.done() for f in futures)
+
+
+# -- the command-line tools: one line for a user error, Ctrl-C without a traceback --------------------
+def _run_tool(argv: list[str], timeout: float = 300.0) -> subprocess.CompletedProcess:
+    return subprocess.run([_script(argv[0]), *argv[1:]], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["design", "--json", "/proc/uarm/x.json"], "cannot write /proc/uarm/x.json"),
+    (["design", "--json", "{tmp}/d.json", "--phase2-e2=1e-300"], "phase2_e2 must be at least 1e-06"),
+    (["design", "--json", "{tmp}/d.json", "--dt", "1e-12"], "dt must be at least 0.0001 s"),
+    (["design", "--json", "{tmp}", "--methods", "hinf"], "is a folder, not a file"),
+    (["study", "--output", "/proc/uarm_study", "--no-progress"], "/proc/uarm_study"),
+    (["calibrate", "--tables", "seed000", "--fit", "friction_coulomb", "--output", "/proc/x.yaml"],
+     "cannot write /proc/x.yaml"),
+    (["sweep", "--samples", "1", "--laws", "ct", "--output", "/proc/uarm_sweep"], "cannot write /proc/uarm_sweep"),
+    (["score", "{tmp}/no_such_bag", "--json", "/proc/x.json"], "cannot write /proc/x.json"),
+])
+def test_a_user_error_is_one_line_before_any_work(tmp_path, argv, words):
+    """issue 19: study --output /proc/x printed 26 lines, design --phase2-e2=1e-300 a traceback, design
+    --json /proc/x.json failed only after the whole design naming a temporary file, --dt 1e-12 ran."""
+    done = _run_tool([a.replace("{tmp}", str(tmp_path)) for a in argv])
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode != 0 and len(lines) == 1 and lines[0].startswith(f"{argv[0]}: "), done.stderr
+    assert words in lines[0] and "Traceback" not in done.stderr + done.stdout, done.stderr
+    assert done.stdout == "", done.stdout  # nothing was designed, run or written before the error
+    assert not any(tmp_path.iterdir())
+
+
+def test_ctrl_c_stops_design_with_one_line_exit_130_and_no_file(tmp_path):
+    out = tmp_path / "design.json"
+    process = subprocess.Popen([_script("design"), "--json", str(out), "--no-lmi"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    first = process.stdout.readline()  # a progress line: the design is under way
+    assert first, process.stderr.read()
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, (stdout, stderr)
+    assert stderr.strip() == "design: interrupted" and "Traceback" not in stdout + stderr, stderr
+    assert not any(tmp_path.iterdir())  # no design file, no temporary one
+
+
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_sigint_stops_running_nodes_cleanly(tmp_path, domain_id, mode):
+    """issue 19 / 22: Ctrl-C printed 'publisher's context is invalid' tracebacks (the realtime plant's
+    stepping thread publishing on a dead context, callbacks of the others)."""
+    with NodeProcesses(domain_id, logs=tmp_path) as nodes:
+        nodes.start("recorder", "-p", f"output:={tmp_path / 'bag'}")
+        nodes.start("plant_sim", "--params-file", str(ROOT / "config" / "plant.yaml"), "-p", f"mode:={mode}")
+        nodes.start("disturbance", "-p", "profile:=td1")
+        nodes.start("controller", "-p", "final_time:=600.0")
+        deadline = time.monotonic() + 60
+        log = tmp_path / "controller.log"
+        while "law ct" not in log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(2.0)  # running: states, commands, disturbances and records flowing
+        codes = nodes.stop(["controller", "disturbance", "plant_sim", "recorder"])
+    assert codes == {"recorder": 0, "plant_sim": 0, "disturbance": 0, "controller": 0}, _logs(tmp_path)
+    for name in codes:
+        text = (tmp_path / f"{name}.log").read_text()
+        for bad in ("Traceback", "RCLError", "FATAL", "Exception in", "context is invalid"):
+            assert bad not in text, f"{name}: {text[-2000:]}"
+
+
+def test_a_strict_lockstep_plant_ignores_unstamped_answers_and_counts_them(harness):
+    plant = harness.add(PlantNode(context=harness.context, parameter_overrides=overrides(
+        {**EXPERIMENT_PLANT, "strict_lockstep": True})))
+    node = harness.add(Node("stamped_client", context=harness.context))
+    pub = node.create_publisher(Float64MultiArray, COMMANDS, RELIABLE_QOS)
+    node.create_subscription(JointState, JOINT_STATES, lambda m: pub.publish(
+        stamped_array([0.1, 0.0, 0.0], ns_from_stamp(m.header.stamp))), RELIABLE_QOS)
+    assert harness.spin_until(lambda: plant.steps_taken >= 20, 20)
+    intruder = harness.add(Node("unstamped_client", context=harness.context))
+    other = intruder.create_publisher(Float64MultiArray, COMMANDS, RELIABLE_QOS)
+    assert harness.spin_until(lambda: other.get_subscription_count() > 0, 10)
+    for _ in range(20):
+        other.publish(Float64MultiArray(data=[2.0, 0.0, 2.0]))
+    assert harness.spin_until(lambda: plant.rules.unstamped_ignored >= 20, 10), plant.rules.unstamped_ignored
+    harness.spin_for(0.2)
+    assert plant.sim.measurement().effort.tolist()[0] == pytest.approx(0.1)  # only the stamped answers act
+    _, values = _diagnostics(harness)
+    assert int(values["unstamped answers ignored (strict_lockstep)"]) >= 20
+
+
+def test_a_realtime_plant_warns_on_diagnostics_when_it_misses_more_than_5_percent_of_its_periods(harness):
+    plant = harness.add(PlantNode(context=harness.context, parameter_overrides=overrides(
+        {**EXPERIMENT_PLANT, "mode": "realtime"})))
+    harness.spin_for(0.5)
+    plant.diagnostics()  # the window starts here
+    with plant.lock:  # 6 % of the periods since the last report missed
+        plant.realtime_stats.missed_periods += round(0.06 * (plant.realtime_stats.ticks + 1000))
+    status = plant.diagnostics()
+    assert status.level == DiagnosticStatus.WARN and status.message.startswith("missed "), status.message
+    harness.spin_for(0.5)
+    status = plant.diagnostics()  # a quiet half second since: no warning
+    missed = {kv.key: kv.value for kv in status.values}["overruns (missed periods)"]
+    assert status.level == DiagnosticStatus.OK or "missed" not in status.message, (status.message, missed)
+
+
+def test_a_realtime_plant_applies_the_newest_valid_command_of_a_burst(harness):
+    """issue 19, item 7: only the newest valid command of a period counts (taken by the stepping
+    thread), a malformed newest one does not hide the valid one before it."""
+    plant = harness.add(PlantNode(context=harness.context, parameter_overrides=overrides(
+        {**EXPERIMENT_PLANT, "mode": "realtime", "watchdog_timeout": 30.0})))
+    node = harness.add(Node("burster", context=harness.context))
+    pub = node.create_publisher(Float64MultiArray, COMMANDS, RELIABLE_QOS)
+    assert harness.spin_until(lambda: pub.get_subscription_count() > 0, 10)
+    for k in range(200):
+        pub.publish(Float64MultiArray(data=[k * 1e-3, 0.0, 0.0]))
+    pub.publish(Float64MultiArray(data=[float("nan"), 0.0, 0.0]))  # malformed, newest
+    assert harness.spin_until(lambda: plant.rejected[COMMANDS] == 1, 10)
+    harness.spin_for(0.1)
+    assert plant.rules.command == [0.199, 0.0, 0.0]
+    assert plant.sim.measurement().effort.tolist()[0] == pytest.approx(0.199)

@@ -132,3 +132,22 @@ def test_clear_inputs_forgets_what_arrived_for_the_step():
     rules.offer_disturbance([0.1, 0.0, 0.0], None)
     rules.clear_inputs()
     assert rules.advance_if_ready(0) is None and rules.command == [0.0] * 3 and rules.disturbance == [0.0] * 3
+
+
+def test_strict_lockstep_ignores_unstamped_answers_once_a_stamped_one_was_seen():
+    """strict_lockstep (issue 19, item 9): before any stamped answer an unstamped one is taken (a
+    plain client); after one, unstamped commands and disturbances are ignored and counted."""
+    rules = LockstepRules(rig(), strict=True)
+    assert rules.offer_command([0.1, 0.0, 0.0], None) is AnswerVerdict.APPLIED  # nothing stamped yet
+    assert rules.advance_if_ready(0) is False
+    assert rules.offer_command([0.2, 0.0, 0.0], PERIOD_NS) is AnswerVerdict.APPLIED
+    assert rules.advance_if_ready(0) is False and rules.unstamped_ignored == 0
+    for _ in range(3):
+        assert rules.offer_command([9.0, 0.0, 0.0], None) is AnswerVerdict.UNSTAMPED
+        assert rules.offer_disturbance([9.0, 0.0, 0.0], None) is AnswerVerdict.UNSTAMPED
+    assert rules.unstamped_ignored == 6 and not rules.command_ready and rules.disturbance == [0.0, 0.0, 0.0]
+    assert rules.advance_if_ready(0) is None  # nothing answered step 2: the plant waits
+    loose = LockstepRules(rig())  # the default: an unstamped command still answers the current step
+    loose.offer_command([0.1, 0.0, 0.0], 0)
+    loose.advance_if_ready(0)
+    assert loose.offer_command([0.3, 0.0, 0.0], None) is AnswerVerdict.APPLIED and loose.unstamped_ignored == 0

@@ -23,6 +23,11 @@ CLOCK = "/clock"
 #: ``header.frame_id`` is ``"resets=<n>"``, the number of ``/uarm/reset`` calls so far.
 ACTUATORS = "/uarm/actuators"
 ACTUATORS_RESETS_PREFIX = "resets="
+#: *Ours*: ``header.frame_id`` of a ``/uarm/controller/reference`` message, ``"phase=<n>"``: the phase
+#: the controller was in when it answered that state. The reference is stamped with the state it
+#: answers, so a bag's experiment window (start .. phase 3) is exact in every mode, where the
+#: unstamped phase topic's arrival order against the states is not.
+REFERENCE_PHASE_PREFIX = "phase="
 #: Health of the plant (rejected messages, emergency stop, overruns, watchdog trips).
 DIAGNOSTICS = "/diagnostics"
 
@@ -156,6 +161,21 @@ class ParameterSpec:
 def parameter_defaults(specs: list[ParameterSpec] | tuple[ParameterSpec, ...]) -> dict[str, Any]:
     """``{name: default}`` of ``specs``."""
     return {spec.name: spec.default for spec in specs}
+
+
+#: The rates a node accepts (Hz): below 1 Hz the arm is not under control; above 10 kHz neither the
+#: realtime loop (≈ 40 µs a period here) nor the wire (≈ 20–80 µs a lockstep round trip) keeps up,
+#: and a state stamp in whole ns would carry the period's rounding. Plant and controller share it.
+RATE_RANGE_HZ = (1.0, 10_000.0)
+
+
+def check_rate(value: Any, name: str = "rate_hz") -> float:
+    """``value`` as a rate in :data:`RATE_RANGE_HZ`, else ``ValueError`` naming ``name``."""
+    low, high = RATE_RANGE_HZ
+    rate = float(value)
+    if not low <= rate <= high:
+        raise ValueError(f"{name} must be within {low:g}..{high:g} Hz, got {value!r}")
+    return rate
 
 
 def split_names(text: str) -> list[str]:

@@ -4,9 +4,12 @@ The contract's names (topics, services, phases, …) are in :mod:`uarm_control.c
 """
 from __future__ import annotations
 
+import difflib
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from typing import Any, Callable, Iterable, Sequence
 
@@ -19,10 +22,12 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from .. import kernels
 from ..contract import (
     ParameterSpec,
     array_stamp_label,
@@ -53,6 +58,16 @@ LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 #: the queue; a flooding publisher is slowed down by flow control instead.
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
+#: Reliable, keep-last 10: a realtime plant's inputs. Only the newest valid command counts (it is
+#: taken once per period); under a flood DDS drops the older ones instead of queueing them, and a
+#: few are kept so that a malformed newest message does not hide a valid one just before it.
+LATEST_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+#: Reliable, keep-all: every service (brake, motor, reset, start) and its clients. rclpy's default
+#: (keep-last 10) drops requests beyond ten in flight: 50 concurrent ``/uarm/reset`` calls saw 10–11
+#: answers; keep-all answers every one (the queue is bounded only by memory).
+SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
 #: Transient local (latched): late joiners get the last value (controller phase).
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
@@ -85,6 +100,34 @@ def declare_parameters(node: Node, specs: Iterable[ParameterSpec]) -> dict[str, 
     return values
 
 
+#: Parameters rclpy itself declares on every node (not ours to refuse).
+RCLPY_PARAMETERS = ("use_sim_time",)
+
+
+def refuse_undeclared_overrides(node: Node) -> None:
+    """``ValueError`` naming every parameter override (``-p``, a params file, in-process overrides)
+    that ``node`` did not declare: rclpy ignores them silently, so a typo (``lawz:=h2``) would run
+    the default. Call once every parameter is declared."""
+    # rclpy keeps the overrides only in this attribute (no public accessor in Jazzy)
+    given = getattr(node, "_parameter_overrides", {})
+    unknown = sorted(name for name in given if not node.has_parameter(name) and name not in RCLPY_PARAMETERS)
+    if not unknown:
+        return
+    declared = sorted(node.get_parameters_by_prefix(""))
+    hints = []
+    for name in unknown:
+        close = difflib.get_close_matches(name, declared, n=1)
+        hints.append(f"{name!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    raise ValueError(f"{node.get_name()} has no parameter {', '.join(hints)}")
+
+
+def warm_kernels(kernel: str) -> None:
+    """Load (or compile) the numba kernels now unless ``kernel`` is ``python``: a node does it before it
+    answers its first state, so the first period is not a 0.3–10 s stall."""
+    if kernel != kernels.PYTHON:
+        kernels.warm_up()
+
+
 # -- executors -----------------------------------------------------------------------------------
 def make_executor(context: Context | None = None):
     """The fastest single-threaded executor available (rclpy's EventsExecutor if present).
@@ -109,8 +152,9 @@ def make_executor(context: Context | None = None):
         sys.stderr = stderr
 
 
-def spin_until_shutdown(executor, context: Context | None = None) -> None:
-    """Spin ``executor`` until its context shuts down (Ctrl-C, SIGTERM, ``rclpy.shutdown``).
+def spin_until_shutdown(executor, context: Context | None = None,
+                        stop: threading.Event | None = None) -> None:
+    """Spin ``executor`` until its context shuts down or ``stop`` is set (Ctrl-C, SIGTERM).
 
     Not ``executor.spin()``: measured here, this rclpy's EventsExecutor busy-waits in
     ``spin()`` (100 % of a core while idle) but sleeps in ``spin_until_future_complete``.
@@ -119,9 +163,9 @@ def spin_until_shutdown(executor, context: Context | None = None) -> None:
     done = Future()
     context.on_shutdown(lambda: done.done() or done.set_result(None))
     failures: list[float] = []
-    while context.ok() and not done.done():
+    while context.ok() and not done.done() and not (stop is not None and stop.is_set()):
         try:
-            executor.spin_until_future_complete(done, timeout_sec=1.0)
+            executor.spin_until_future_complete(done, timeout_sec=0.1)
         except RuntimeError as error:
             # Seen here under load in realtime: this rclpy's EventsExecutor raising "Unable to
             # convert call argument '0' to Python object" out of one dispatch. A node must not
@@ -134,19 +178,27 @@ def spin_until_shutdown(executor, context: Context | None = None) -> None:
 
 
 #: Errors a node raises on bad parameters or files: reported in one line, exit status 2.
-STARTUP_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, OSError,
+STARTUP_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, OSError, RuntimeError,
                                                   ParameterException)
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None:
+def run_node(factory: Callable[[], Node], args: list[str] | None = None,
+             before_close: Callable[[Any, Node], None] | None = None) -> None:
     """The ``main()`` of a node executable: init, spin until Ctrl-C / SIGTERM, clean up.
 
     A node that cannot start (a bad parameter, an unreadable or refused design file) prints one
     line ``<executable>: error: <reason>`` on stderr and exits with status 2, without a traceback.
+    SIGINT and SIGTERM stop it cleanly, exit status 0: the spin loop ends, ``before_close(executor,
+    node)`` runs (the recorder takes what is queued), the node is destroyed (its threads stopped)
+    and only then is the ROS context shut down, so nothing publishes on a dead context.
     """
     localhost_only()
-    rclpy.init(args=args)
+    stop = threading.Event()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
     node = None
+    executor = None
     try:
         try:
             node = factory()
@@ -156,14 +208,18 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None
             raise SystemExit(2) from None
         executor = make_executor()
         executor.add_node(node)
-        spin_until_shutdown(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        if not stop.is_set():
+            spin_until_shutdown(executor, stop=stop)
+        if before_close is not None:
+            before_close(executor, node)
+    except ExternalShutdownException:
         pass
     finally:
         if node is not None:
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown()
 
 
 # -- messages ------------------------------------------------------------------------------------

@@ -30,6 +30,7 @@ from .common import (
     declare_parameters,
     ns_from_stamp,
     read_state,
+    refuse_undeclared_overrides,
     run_node,
 )
 
@@ -43,6 +44,7 @@ class DisturbanceNode(ContractNode):
         """``node_options``: ``context``, ``parameter_overrides``, ``cli_args`` (:class:`ContractNode`)."""
         super().__init__(NODE_NAME, **node_options)
         self.parameters = declare_parameters(self, DISTURBANCE_PARAMETERS)
+        refuse_undeclared_overrides(self)
         p = self.parameters
         # checked now (profile, time_origin, active_until, a joint of some model); against the plant's
         # own joints once its first state names them

@@ -71,18 +71,26 @@ from ..wire import JointStateWriter, clock_bytes
 from .common import (
     INPUT_QOS,
     LATCHED_QOS,
+    LATEST_INPUT_QOS,
     RELIABLE_QOS,
     ContractNode,
     array_from_bytes,
     declare_parameters,
+    refuse_undeclared_overrides,
     run_node,
     stamp_from_ns,
+    warm_kernels,
 )
 from .plant_services import PlantServices, RealtimeStats
 
 NODE_NAME = PLANT_NODE
 #: How often the plant publishes its health on /diagnostics (wall s).
 DIAGNOSTICS_PERIOD = 1.0
+#: ``/diagnostics`` key: the plant has seen a stamped disturbance (from then on, in lockstep, it waits
+#: for the disturbance answer of every step); a harness starts the controller only after it.
+STAMPED_DISTURBANCE_KEY = "stamped disturbance seen"
+#: Realtime: /diagnostics warns when more than this share of the periods since its last report was missed.
+MISSED_SHARE_WARNING = 0.05
 
 
 class PlantNode(ContractNode):
@@ -99,8 +107,10 @@ class PlantNode(ContractNode):
         super().__init__(NODE_NAME, **node_options)
         model_name = declare_parameters(self, [MODEL_PARAMETER])[MODEL_PARAMETER.name]
         p = declare_parameters(self, plant_parameter_specs(model_name))
+        refuse_undeclared_overrides(self)
         self.mode: str = p["mode"]
         self.sim = rig_from({MODEL_PARAMETER.name: model_name, **p})
+        warm_kernels(self.sim.kernel)  # before the first state: a compile must not stall the first period
         config = self.sim.requested_config
         self.n = self.sim.n
         self.joint_names = list(self.sim.joint_names)
@@ -110,7 +120,8 @@ class PlantNode(ContractNode):
         self.max_disturbance = float(p["max_disturbance"])
         self.max_command = [float(p["max_command_ratio"]) * limit for limit in self.sim.torque_limit.tolist()]
         #: Which command and disturbance answer which state (and the inputs held in realtime).
-        self.rules = LockstepRules(self.sim, wait_for_disturbance=bool(p["wait_for_disturbance"]))
+        self.rules = LockstepRules(self.sim, wait_for_disturbance=bool(p["wait_for_disturbance"]),
+                                   strict=bool(p["strict_lockstep"]))
 
         #: Guards the simulator and the command / disturbance buffers across threads.
         self.lock = threading.Lock()
@@ -129,17 +140,23 @@ class PlantNode(ContractNode):
         self.stale_answers = 0
         self.watchdog_trips = 0
         self.command_publishers = 0
+        #: Realtime: the newest valid command and its arrival (wall), set by the command callback
+        #: without the simulator lock; the stepping thread takes it once per period.
+        self._latest_command: tuple[list[float], float] | None = None
+        self._missed_window = (0, 0)  # (ticks, missed periods) at the last diagnostics
 
         self._state_pub = self.create_publisher(JointState, JOINT_STATES, RELIABLE_QOS)
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK, RELIABLE_QOS) if self.mode == LOCKSTEP else None
         self._actuators_pub = self.create_publisher(JointState, ACTUATORS, LATCHED_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE_QOS)
-        # deeper than one sample: a malformed or extra message must not displace a valid answer;
-        # serialized on the hot path (uarm_control.wire), read and checked here
-        self._command_sub = self.create_subscription(Float64MultiArray, COMMANDS, self._on_command, INPUT_QOS,
+        # lockstep: keep-all, a malformed or extra message must not displace a valid answer;
+        # realtime: only the newest matters (a flood is dropped by DDS, not queued); serialized on
+        # the hot path (uarm_control.wire), read and checked here
+        input_qos = INPUT_QOS if self.mode == LOCKSTEP else LATEST_INPUT_QOS
+        self._command_sub = self.create_subscription(Float64MultiArray, COMMANDS, self._on_command, input_qos,
                                                      raw=True)
         self._disturbance_sub = self.create_subscription(Float64MultiArray, DISTURBANCE,
-                                                         self._on_disturbance, INPUT_QOS, raw=True)
+                                                         self._on_disturbance, input_qos, raw=True)
         self._state_writer = JointStateWriter(self.joint_names)
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -160,6 +177,7 @@ class PlantNode(ContractNode):
             self._realtime_thread = threading.Thread(target=self._realtime_loop, name="uarm_plant_realtime",
                                                      daemon=True)
             self._realtime_thread.start()
+            self.context.on_shutdown(self._stop_stepping)
         self.service_node = PlantServices(self)
         self.get_logger().info(
             f"{model_name} rig, configuration {self.sim.initial_configuration}, mode {self.mode}, "
@@ -240,19 +258,28 @@ class PlantNode(ContractNode):
         """The plant's health as one ``DiagnosticStatus``."""
         estop = self.sim.estop_cause
         status = DiagnosticStatus(name=NODE_NAME, hardware_id=self.sim.config.model)
+        ticks = self.realtime_stats.ticks + self.realtime_stats.missed_periods
+        window = (ticks - self._missed_window[0], self.realtime_stats.missed_periods - self._missed_window[1])
+        self._missed_window = (ticks, self.realtime_stats.missed_periods)
         if estop is not None:
             status.level, status.message = DiagnosticStatus.ERROR, f"emergency stop: {estop}"
-        elif self.command_publishers > 1 or self._watchdog_tripped:
+        elif self._watchdog_tripped:
+            status.level, status.message = DiagnosticStatus.WARN, "watchdog tripped: no command"
+        elif window[0] and window[1] > MISSED_SHARE_WARNING * window[0]:
             status.level = DiagnosticStatus.WARN
-            status.message = ("watchdog tripped: no command" if self._watchdog_tripped
-                              else f"{self.command_publishers} publishers on {COMMANDS}")
+            status.message = f"missed {window[1]} of {window[0]} periods since the last report"
+        elif self.command_publishers > 1:
+            status.level, status.message = DiagnosticStatus.WARN, f"{self.command_publishers} publishers on {COMMANDS}"
         else:
             status.level, status.message = DiagnosticStatus.OK, "running"
         values = {f"rejected {topic}": count for topic, count in self.rejected.items()}
-        values.update({"stale answers ignored": self.stale_answers, "emergency stop": estop or "",
+        values.update({"stale answers ignored": self.stale_answers,
+                       "unstamped answers ignored (strict_lockstep)": self.rules.unstamped_ignored,
+                       "emergency stop": estop or "",
                        "overruns (missed periods)": self.realtime_stats.missed_periods,
                        "watchdog trips": self.watchdog_trips, f"publishers on {COMMANDS}": self.command_publishers,
                        "steps": self.rules.steps_taken, "plant time (s)": f"{self.sim.time:.4f}",
+                       STAMPED_DISTURBANCE_KEY: self.rules.stamped_disturbance_seen,
                        "resets": self._reset_count})
         status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
         return status
@@ -281,20 +308,23 @@ class PlantNode(ContractNode):
         except ValueError as error:  # MalformedMessage included
             self._reject(COMMANDS, error)
             return
+        if self.mode == REALTIME:
+            # no lock: the stepping thread takes the newest valid command once per period
+            self._latest_command = (command, time.monotonic())
+            return
         stamp = msg.stamp_ns
-        state = status = None
         with self.lock:
-            if self.mode == LOCKSTEP:
-                if self.rules.offer_command(command, stamp) is AnswerVerdict.OTHER_STEP:
-                    self.stale_answers += 1
-                    self.get_logger().warning(f"command for t={stamp * 1e-9:.4f} s arrived at "
-                                              f"t={self.sim.time:.4f} s: ignored", throttle_duration_sec=1.0)
-                    return
-                self._last_command_wall = time.monotonic()
-                state, status = self._advance_if_ready()
-            else:
-                self.rules.command = command
-                self._last_command_wall = time.monotonic()
+            verdict = self.rules.offer_command(command, stamp)
+            if verdict is AnswerVerdict.OTHER_STEP:
+                self.stale_answers += 1
+                self.get_logger().warning(f"command for t={stamp * 1e-9:.4f} s arrived at "
+                                          f"t={self.sim.time:.4f} s: ignored", throttle_duration_sec=1.0)
+                return
+            if verdict is AnswerVerdict.UNSTAMPED:
+                self.get_logger().warning(f"unstamped command ignored (strict_lockstep)", throttle_duration_sec=1.0)
+                return
+            self._last_command_wall = time.monotonic()
+            state, status = self._advance_if_ready()
         self._publish(state, status)
         self._check_estop()
 
@@ -306,17 +336,20 @@ class PlantNode(ContractNode):
             self._reject(DISTURBANCE, error)
             return
         stamp = msg.stamp_ns
-        state = status = None
+        if self.mode == REALTIME:  # no lock: held from the next tick on (one reference assignment)
+            self.rules.stamped_disturbance_seen |= stamp is not None
+            self.rules.disturbance = disturbance
+            return
         with self.lock:
-            if self.mode == REALTIME:
-                self.rules.stamped_disturbance_seen |= stamp is not None
-                self.rules.disturbance = disturbance  # held from the next tick on
-                return
-            if self.rules.offer_disturbance(disturbance, stamp) is AnswerVerdict.OTHER_STEP:
+            verdict = self.rules.offer_disturbance(disturbance, stamp)
+            if verdict is AnswerVerdict.OTHER_STEP:
                 self.stale_answers += 1
                 self.get_logger().warning(
                     f"disturbance for t={stamp * 1e-9:.4f} s arrived at t={self.sim.time:.4f} s: not applied",
                     throttle_duration_sec=1.0)
+                return
+            if verdict is AnswerVerdict.UNSTAMPED:
+                self.get_logger().warning("unstamped disturbance ignored (strict_lockstep)", throttle_duration_sec=1.0)
                 return
             state, status = self._advance_if_ready()
         self._publish(state, status)
@@ -332,8 +365,11 @@ class PlantNode(ContractNode):
 
     # -- realtime -------------------------------------------------------------------------------------
     def _watchdog(self, now: float) -> list[float]:
-        """Realtime, under self.lock: the command to apply; after ``watchdog_timeout`` without one (once
-        armed by a first command) zero torque and every brake engaged."""
+        """Realtime, under self.lock: the command to apply (the newest valid one); after
+        ``watchdog_timeout`` without one (once armed by a first command) zero torque and every brake engaged."""
+        latest = self._latest_command
+        if latest is not None:
+            self.rules.command, self._last_command_wall = latest
         if not math.isfinite(self._last_command_wall) or now - self._last_command_wall <= self.watchdog_timeout:
             self._watchdog_tripped = False
             return self.rules.command
@@ -346,7 +382,22 @@ class PlantNode(ContractNode):
                                       f"engaged (release them with the brake services)")
         return [0.0] * self.n
 
+    def _stop_stepping(self) -> None:
+        """Stop the realtime stepping thread (destroy, or the context shutting down)."""
+        self._running = False
+        thread = self._realtime_thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout=2.0)
+
     def _realtime_loop(self) -> None:
+        try:
+            self._step_realtime()
+        except Exception as error:  # noqa: BLE001 - e.g. the context shut down under a publish
+            if self._running and self.context.ok():
+                self.get_logger().error(f"realtime stepping stopped: {error!r}")
+                raise
+
+    def _step_realtime(self) -> None:
         period = self.sim.period
         with self.lock:
             self.rules.time_base_ns = self.get_clock().now().nanoseconds
@@ -369,6 +420,8 @@ class PlantNode(ContractNode):
                     self.sim.advance(command, self.rules.disturbance)
                 self.rules.steps_taken += 1 + missed
                 state, status = self._after_step(self.sim.brake_revision != revision)
+            if not self._running:
+                break
             self._publish(state, status)
             self._check_estop()
             self.realtime_stats.record(now, last, period, missed)
@@ -377,10 +430,12 @@ class PlantNode(ContractNode):
 
     # -- services (called from the services node's threads) --------------------------------------
     def set_brake(self, joint: int, engage: bool) -> tuple[bool, str]:
-        """Request a brake change and wait until the brake is in that state (or time out)."""
+        """Request a brake change and wait until the brake is in that state. Realtime: at most
+        ``service_timeout`` s of wall time; lockstep: as long as it takes (the brake acts in plant
+        time, which advances only on commands; a slow client is not a failure)."""
         name = self.joint_names[joint]
         word = "engaged" if engage else "released"
-        deadline = time.monotonic() + self.service_timeout
+        deadline = time.monotonic() + self.service_timeout if self.mode == REALTIME else math.inf
         with self.brake_changed:
             if self.sim.estop_cause is not None and not engage:
                 return False, f"{name} brake stays engaged: emergency stop ({self.sim.estop_cause}); call {RESET_SERVICE}"
@@ -394,12 +449,13 @@ class PlantNode(ContractNode):
                     return False, f"{name} brake request cancelled by {RESET_SERVICE}"
                 if not self.sim.brake_pending(joint):
                     return False, f"{name} brake request superseded by a later request"
+                if not self._running:
+                    return False, f"{name} brake request cancelled: the plant is shutting down"
                 remaining = deadline - time.monotonic()
                 if remaining <= 0.0:
-                    hint = " (in lockstep the plant advances only on commands)" if self.mode == LOCKSTEP else ""
                     return False, (f"{name} brake not yet {word} after {self.service_timeout:g} s wall time; "
-                                   f"the request stays pending{hint}")
-                self.brake_changed.wait(remaining)
+                                   f"the request stays pending")
+                self.brake_changed.wait(min(remaining, 0.5))
             return True, f"{name} brake {word} at t={self.sim.time:.4f} s"
 
     def set_motor(self, joint: int, enabled: bool) -> tuple[bool, str]:
@@ -415,6 +471,7 @@ class PlantNode(ContractNode):
             self.sim.reset()
             self._reset_count += 1
             self._estop_reported = None
+            self._latest_command = None
             self.rules.clear_inputs()
             if self.mode == REALTIME:
                 self.rules.time_base_ns = self.get_clock().now().nanoseconds
@@ -426,9 +483,9 @@ class PlantNode(ContractNode):
 
     # -- lifecycle ----------------------------------------------------------------------------------
     def destroy_node(self) -> None:
-        self._running = False
-        if self._realtime_thread is not None:
-            self._realtime_thread.join(timeout=2.0)
+        self._stop_stepping()
+        with self.brake_changed:
+            self.brake_changed.notify_all()  # waiting brake calls see _running false and return
         self.service_node.close()
         super().destroy_node()
 

@@ -14,6 +14,7 @@ from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
 
 from ..contract import PLANT_SERVICES_NODE, RESET_SERVICE, brake_service, motor_service
+from .common import SERVICE_QOS
 
 if TYPE_CHECKING:  # the plant node imports this module
     from .plant import PlantNode
@@ -54,10 +55,10 @@ class PlantServices(Node):
         group = ReentrantCallbackGroup()
         for index, joint in enumerate(plant.joint_names):
             self.create_service(SetBool, brake_service(joint), partial(self._on_brake, index),
-                                callback_group=group)
+                                qos_profile=SERVICE_QOS, callback_group=group)
             self.create_service(SetBool, motor_service(joint), partial(self._on_motor, index),
-                                callback_group=group)
-        self.create_service(Trigger, RESET_SERVICE, self._on_reset, callback_group=group)
+                                qos_profile=SERVICE_QOS, callback_group=group)
+        self.create_service(Trigger, RESET_SERVICE, self._on_reset, qos_profile=SERVICE_QOS, callback_group=group)
         self._executor = MultiThreadedExecutor(num_threads=max(4, plant.n + 1), context=plant.context)
         self._executor.add_node(self)
         self._thread = threading.Thread(target=self._spin, name=SERVICES_NODE_NAME, daemon=True)

@@ -10,21 +10,16 @@ takes what is still queued, then closes the bag. Bag layout, time base and crash
 from __future__ import annotations
 
 import importlib
-import signal
-import sys
-import threading
 import time
 from datetime import datetime
 from functools import partial
 from typing import Any, Sequence
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from ..contract import RECORDER_NODE, ParameterSpec
 from ..recording import (
@@ -36,7 +31,7 @@ from ..recording import (
     TopicSpec,
     parse_topics,
 )
-from .common import ContractNode, declare_parameters, make_executor
+from .common import ContractNode, declare_parameters, refuse_undeclared_overrides, run_node
 
 NODE_NAME = RECORDER_NODE
 
@@ -123,6 +118,7 @@ class RecorderNode(ContractNode):
         p = declare_parameters(self, RECORDER_PARAMETERS)
         self.declare_parameter("metadata", Parameter.Type.STRING_ARRAY,
                                ParameterDescriptor(description="extra custom_data entries, key=value"))
+        refuse_undeclared_overrides(self)
         try:
             extra = parse_metadata(self.get_parameter("metadata").value)
         except ParameterUninitializedException:
@@ -204,32 +200,9 @@ def main(args: list[str] | None = None) -> None:
     """Console script ``recorder`` (``ros2 run uarm_control recorder``).
 
     SIGINT and SIGTERM close the bag cleanly after taking the messages already queued;
-    exit status 0, or 2 if the bag could not be created (message on stderr).
+    exit status 0, or 2 if the bag could not be created (one line on stderr).
     """
-    stop = threading.Event()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    node: RecorderNode | None = None
-    executor = None
-    try:
-        try:
-            node = RecorderNode()
-        except (RecordingError, ValueError) as error:
-            print(f"recorder: {error}", file=sys.stderr)
-            sys.exit(2)
-        executor = make_executor()
-        executor.add_node(node)
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-        drain(executor, node)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if executor is not None:
-            executor.shutdown()
-        if rclpy.ok():
-            rclpy.shutdown()
+    run_node(RecorderNode, args, before_close=lambda executor, node: drain(executor, node))
 
 
 if __name__ == "__main__":

@@ -65,6 +65,8 @@ class AnswerVerdict(Enum):
     """Taken as the disturbance of the current step (and held after it, until replaced)."""
     OTHER_STEP = "other_step"
     """Stamped with another state's stamp (late, after a start-up race): not applied."""
+    UNSTAMPED = "unstamped"
+    """``strict``: unstamped after a stamped answer was seen; not applied (counted)."""
 
 
 class LockstepRules:
@@ -78,13 +80,20 @@ class LockstepRules:
         Once stamped disturbances arrive, wait for the answer to each step.
     time_base_ns:
         Added to the simulator's time in every stamp (0 in lockstep; the wall-clock start in realtime).
+    strict:
+        Once a stamped answer (command or disturbance) has been seen, unstamped ones are ignored
+        (:attr:`unstamped_ignored` counts them): no client can answer a state without saying which.
     """
 
-    def __init__(self, sim: RigSimulator, *, wait_for_disturbance: bool = True, time_base_ns: int = 0) -> None:
+    def __init__(self, sim: RigSimulator, *, wait_for_disturbance: bool = True, time_base_ns: int = 0,
+                 strict: bool = False) -> None:
         self.sim = sim
         self.wait_for_disturbance = bool(wait_for_disturbance)
         self.time_base_ns = int(time_base_ns)
+        self.strict = bool(strict)
         self.stamped_disturbance_seen = False
+        self.stamped_command_seen = False
+        self.unstamped_ignored = 0
         self.steps_taken = 0
         self.clear_inputs()
 
@@ -104,21 +113,36 @@ class LockstepRules:
     def offer_command(self, command: list[float], stamp_ns: int | None = None) -> AnswerVerdict:
         """A checked command arrived, stamped with the state it answers (``None``: unstamped, any
         client): it answers the current step unless it is stamped with another one (stale)."""
-        if stamp_ns is not None and stamp_ns != self.stamp_ns:
-            return AnswerVerdict.OTHER_STEP
+        if stamp_ns is None:
+            if self._strict_refuses():
+                return AnswerVerdict.UNSTAMPED
+        else:
+            self.stamped_command_seen = True
+            if stamp_ns != self.stamp_ns:
+                return AnswerVerdict.OTHER_STEP
         self.command = command
         self.command_ready = True
         return AnswerVerdict.APPLIED
 
     def offer_disturbance(self, disturbance: list[float], stamp_ns: int | None) -> AnswerVerdict:
         """A checked disturbance arrived, stamped with the state it answers (``None``: unstamped)."""
-        if stamp_ns is not None:
+        if stamp_ns is None:
+            if self._strict_refuses():
+                return AnswerVerdict.UNSTAMPED
+        else:
             self.stamped_disturbance_seen = True
             if stamp_ns != self.stamp_ns:
                 return AnswerVerdict.OTHER_STEP
         self.disturbance = disturbance
         self.disturbance_ready = True
         return AnswerVerdict.APPLIED
+
+    def _strict_refuses(self) -> bool:
+        """``strict`` and a stamped answer seen: an unstamped one is ignored (and counted)."""
+        if self.strict and (self.stamped_command_seen or self.stamped_disturbance_seen):
+            self.unstamped_ignored += 1
+            return True
+        return False
 
     def waiting_for_disturbance(self, disturbance_publishers: int) -> bool:
         """The current step still needs its stamped disturbance answer."""

@@ -6,7 +6,7 @@ the ROS-free experiment does the same with the same values, so both run the same
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 from ..contract import (
     LOCKSTEP,
@@ -15,8 +15,8 @@ from ..contract import (
     RESET_SERVICE,
     UARM2,
     ParameterSpec,
+    check_rate,
     parameter_defaults,
-    split_names,
 )
 from ..kernels import AUTO
 from ..models import build_model, default_payload
@@ -24,11 +24,15 @@ from .actuator import EXTERNAL, MOTOR
 from .config import DEFAULT_ENCODER_RESOLUTION, RigConfig
 from .rig import RigSimulator
 
+#: Largest |initial position| (rad): one revolution either way, the range of a revolute joint's
+#: reading that means anything; beyond it a value is a typo (1e300 was accepted before).
+MAX_INITIAL_POSITION = 2.0 * math.pi
+
 #: Plant parameters that must be positive and finite (checked at start-up, with the name).
-POSITIVE_PARAMETERS = ("rate_hz", "watchdog_timeout", "republish_period", "service_timeout", "gil_switch_interval",
+POSITIVE_PARAMETERS = ("watchdog_timeout", "republish_period", "service_timeout", "gil_switch_interval",
                        "max_velocity", "max_disturbance", "max_command_ratio")
 
-__all__ = ["POSITIVE_PARAMETERS", "MODEL_PARAMETER", "plant_parameter_specs", "plant_parameter_defaults", "rig_from"]
+__all__ = ["POSITIVE_PARAMETERS", "MAX_INITIAL_POSITION", "brake_list", "MODEL_PARAMETER", "plant_parameter_specs", "plant_parameter_defaults", "rig_from"]
 
 #: Declared first: the other parameters' defaults depend on the model.
 MODEL_PARAMETER = ParameterSpec("model", UARM2, f"{', '.join(MODELS)} (seeds 000, 001, 004)")
@@ -99,6 +103,9 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
                                       "or auto (compiled when numba imports); models without a kernel run in python"),
         ParameterSpec("wait_for_disturbance", True,
                       "lockstep: once stamped disturbances arrive, wait for the answer to each step"),
+        ParameterSpec("strict_lockstep", False,
+                      "lockstep: once a stamped answer was seen, unstamped commands and disturbances are ignored "
+                      "(counted on /diagnostics)"),
     ]
 
 
@@ -111,6 +118,23 @@ def _whole(value: Any, name: str) -> int:
     if isinstance(value, bool) or not float(value).is_integer():
         raise ValueError(f"{name} must be a whole number, got {value!r}")
     return int(value)
+
+
+def brake_list(text: str, joint_names: Sequence[str]) -> list[str]:
+    """The joints of ``brakes_engaged`` (``"joint1,joint3"``); ``ValueError`` for an empty entry
+    between commas, a repeated joint or one the model does not have."""
+    if not text.strip():
+        return []
+    entries = [part.strip() for part in text.split(",")]
+    if any(not entry for entry in entries):
+        raise ValueError(f"brakes_engaged has an empty entry: {text!r}")
+    repeated = sorted({e for e in entries if entries.count(e) > 1})
+    if repeated:
+        raise ValueError(f"brakes_engaged names {', '.join(repeated)} more than once: {text!r}")
+    unknown = [e for e in entries if e not in joint_names]
+    if unknown:
+        raise ValueError(f"brakes_engaged: {', '.join(unknown)} is not a joint of this model ({', '.join(joint_names)})")
+    return entries
 
 
 def rig_from(values: Mapping[str, Any]) -> RigSimulator:
@@ -130,6 +154,11 @@ def rig_from(values: Mapping[str, Any]) -> RigSimulator:
     for name in POSITIVE_PARAMETERS:
         if name in values and not (float(values[name]) > 0.0 and math.isfinite(float(values[name]))):
             raise ValueError(f"{name} must be a positive number, got {values[name]!r}")
+    check_rate(values["rate_hz"])
+    initial = [float(x) for x in values["initial_positions"]]
+    if not all(math.isfinite(x) and abs(x) <= MAX_INITIAL_POSITION for x in initial):
+        raise ValueError(f"initial_positions must be finite and within ±2π rad, got {values['initial_positions']}")
+    brakes = brake_list(values["brakes_engaged"], expected_names)
     config = RigConfig(
         model=model_name, rate_hz=float(values["rate_hz"]), substeps=int(values["substeps"]),
         ideal=bool(values["ideal"]), gravity=float(values["gravity"]), payload_mass=float(values["payload_mass"]),
@@ -146,6 +175,5 @@ def rig_from(values: Mapping[str, Any]) -> RigSimulator:
         brake_engage_delay=float(values["brake_engage_delay"]),
         brake_release_delay=float(values["brake_release_delay"]), max_velocity=float(values["max_velocity"]),
         kernel=str(values.get("kernel", AUTO)))
-    return RigSimulator(config, configuration=values["configuration"],
-                        brakes_engaged=split_names(values["brakes_engaged"]),
-                        initial_positions=values["initial_positions"])
+    return RigSimulator(config, configuration=values["configuration"], brakes_engaged=brakes,
+                        initial_positions=initial)

@@ -4,7 +4,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["DesignOptions"]
+from ..contract import RATE_RANGE_HZ
+
+__all__ = ["DesignOptions", "MIN_PHASE2_E2"]
+
+#: Smallest phase-2 E2 entry e: the mixed design's R2 = E2'E2 = e² I must stay above ~1e-12 of the
+#: problem's unit-scale terms to be positive definite in double precision (1e-300 gave a traceback).
+MIN_PHASE2_E2 = 1e-6
 
 
 @dataclass(frozen=True)
@@ -70,6 +76,9 @@ class DesignOptions:
                 bound = "" if math.isinf(upper) else f" and < {upper:g}"
                 raise ValueError(f"{name} must be a finite number > 0{bound}, got {value!r}")
         positive("dt", self.dt, 0.1)   # a 10 Hz loop is already far below the weights' bandwidths
+        if self.dt < 1.0 / RATE_RANGE_HZ[1]:  # the nodes' fastest rate: no node could run it
+            raise ValueError(f"dt must be at least {1.0 / RATE_RANGE_HZ[1]:g} s (the nodes run at most "
+                             f"{RATE_RANGE_HZ[1]:g} Hz), got {self.dt!r}")
         positive("kv_phase1", self.kv_phase1)
         if self.eps is not None:
             positive("eps", self.eps, 1.0)  # F_e(0) = 1/eps: eps >= 1 asks for no low-frequency gain
@@ -80,6 +89,9 @@ class DesignOptions:
             raise ValueError(f"mixed_margin must be a finite number >= 0, got {self.mixed_margin!r}")
         positive("beta", self.beta)
         positive("phase2_e2", self.phase2_e2, 1e3)
+        if self.phase2_e2 < MIN_PHASE2_E2:  # R2 = E2'E2 = e^2 I below 1e-12 of the unit-scale terms
+            raise ValueError(f"phase2_e2 must be at least {MIN_PHASE2_E2:g} (R2 = E2'E2 = e^2 I is numerically "
+                             f"singular below), got {self.phase2_e2!r}")
         positive("sd_tolerance", self.sd_tolerance)
         positive("timeout", self.timeout)
         if self.prewarp is not None:
