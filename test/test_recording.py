@@ -33,6 +33,8 @@ from uarm_control.recording.cdr import (
     leading_time_ns,
     multiarray_first_label,
 )
+from uarm_control.recording.metadata import read_custom_data
+from uarm_control.recording.recorder import RUN_STATE_KEY
 
 NAMES = ["joint1", "joint2", "joint3"]
 
@@ -336,3 +338,17 @@ def test_recording_and_scoring_do_not_import_rclpy():
     code = ("import sys, uarm_control.recording, uarm_control.scoring, uarm_control.scoring.plots, "
             "uarm_control.cli.score; print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'))")
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "[]\n"
+
+
+@pytest.mark.parametrize("phases, state", [((), "not started"), ((1, 2), "running"), ((1, 2, 3), "done"),
+                                            ((1, 255), "faulted")])
+def test_the_bag_says_how_far_its_run_got(tmp_path, phases, state):
+    """issue 19: four bags cut short said recording_state: complete and nothing else. custom_data
+    ``run_state`` follows the recorded /uarm/controller/phase (written with every closed split too)."""
+    recorder = BagRecorder(tmp_path / "bag", fsync=False)
+    recorder.record("/joint_states", joint_state(0, ["joint1"], [0.0]))
+    for value in phases:
+        recorder.record("/uarm/controller/phase", phase(value))
+    recorder.record("/uarm/controller/phase", b"\x00\x01")  # malformed: stored, says nothing
+    recorder.close()
+    assert read_custom_data(tmp_path / "bag")[RUN_STATE_KEY] == state

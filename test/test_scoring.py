@@ -21,7 +21,7 @@ from uarm_control.scoring import (
     score_run,
     total_torque,
 )
-from uarm_control.scoring.bagdata import receive_to_plant_time
+from uarm_control.scoring.bagdata import experiment_window, receive_to_plant_time
 from uarm_control.scoring.plots import phase_changes
 
 NAMES = ["joint1", "joint2", "joint3"]
@@ -34,14 +34,17 @@ A, C = 0.7, 0.03  # torque amplitudes (N·m, N·m/s²)
 EA, EB, EC = 0.02, 0.01, 0.004  # error slopes / amplitudes (rad/s, rad, rad)
 
 
-def closed_form() -> tuple[float, float, float]:
-    """E_τ, L2 (°) and T_f of :func:`synthetic_entries`, summed in closed form."""
-    h = H_NS * 1e-9
-    # Σ_{k=1..N} sin(πk/N) = cot(π/2N);  Σ_{k=1..N} k² = N(N+1)(2N+1)/6
-    e_tau = h * (A / math.tan(math.pi / (2 * N)) + C * h * h * N * (N + 1) * (2 * N + 1) / 6)
-    # phase 1: e2 = EA·t_k; phase 2: e1 = EB sin(π m/P), Σ_{m=1..P} sin² = P/2, e3 = EC constant
+def closed_form(last: int = N) -> tuple[float, float, float]:
+    """E_τ, L2 (°) and T_f of :func:`synthetic_entries` over samples 1..``last``, summed in closed
+    form (``last = N - M``: the experiment window, up to phase 3)."""
+    h, x = H_NS * 1e-9, math.pi / N
+    # Σ_{k=1..L} sin(kx) = sin(Lx/2) sin((L+1)x/2) / sin(x/2) (= cot(π/2N) for L = N);  Σ k² = L(L+1)(2L+1)/6
+    sines = math.sin(last * x / 2) * math.sin((last + 1) * x / 2) / math.sin(x / 2)
+    e_tau = h * (A * sines + C * h * h * last * (last + 1) * (2 * last + 1) / 6)
+    # phase 1: e2 = EA·t_k; phase 2: e1 = EB sin(π m/P), Σ_{m=1..P} sin² = P/2, e3 = EC constant; then 0
+    assert last >= N - M
     integral = EA ** 2 * h ** 3 * K * (K + 1) * (2 * K + 1) / 6 + h * EB ** 2 * P / 2 + h * P * EC ** 2
-    return e_tau, math.degrees(math.sqrt(integral / (N * h))), N * h
+    return e_tau, math.degrees(math.sqrt(integral / (last * h))), last * h
 
 
 def synthetic_entries(*, republish_every: int = 97) -> list[tuple[str, int, bytes]]:
@@ -100,7 +103,7 @@ def test_scores_match_closed_form(synthetic_bags, storage):
     assert score.missing_periods == 0 and score.complete
     assert score.record() == {"bag": str(synthetic_bags[storage]), "controller": "mu", "disturbance": "td1",
                               "E_tau": score.E_tau, "L2_deg": score.L2_deg, "L2_sq_deg": score.L2_sq_deg,
-                              "T_f": score.T_f}
+                              "T_f": score.T_f, "complete": True}
     assert score.L2_sq_deg == pytest.approx(l2_deg ** 2, rel=1e-9)  # the mean square, deg²
     assert phase_changes(run) == [(K * 1e-3, 2), ((N - M) * 1e-3, 3)]
 
@@ -203,8 +206,9 @@ def test_cli_writes_table_json_csv_and_figures(synthetic_bags, tmp_path, capsys)
     assert "| μ-synthesis |" in printed and "| 1.20 | 4.6 |" in printed and "| 1.78 | 4.9 |" in printed
     assert L2_UNIT_NOTE in printed
     records = json.loads((out / "scores.json").read_text())
-    assert [set(r) for r in records] == [{"bag", "controller", "disturbance", "E_tau", "L2_deg", "L2_sq_deg", "T_f"}] * 2
-    e_tau, l2_deg, t_f = closed_form()
+    assert [set(r) for r in records] == [{"bag", "controller", "disturbance", "E_tau", "L2_deg", "L2_sq_deg", "T_f",
+                                          "complete"}] * 2
+    e_tau, l2_deg, t_f = closed_form(N - M)  # score crops to the experiment: first reference .. phase 3
     assert records[0]["E_tau"] == pytest.approx(e_tau, rel=1e-9) and records[0]["L2_deg"] == pytest.approx(l2_deg)
     rows = list(csv.DictReader((out / "scores.csv").open()))
     assert rows[1]["controller"] == "h2" and rows[1]["paper_E_tau"] == "1.78"
@@ -221,9 +225,11 @@ def test_tables_without_paper_values_have_no_paper_columns(synthetic_bags):
     assert "paper" not in text and "| μ-synthesis |" in text
 
 
-def test_score_crops_a_realtime_recording_to_its_experiment(tmp_path, capsys):
-    """No /clock (a realtime plant): idle samples before the first reference and after phase 3
-    are not scored, as the study scores such runs; E_τ counts the experiment's periods only."""
+def test_score_crops_a_recording_to_its_experiment_in_both_modes(tmp_path, capsys):
+    """Idle samples before the first reference and after phase 3 are not scored, as the study
+    scores runs; E_τ counts the experiment's periods only. The same for a lockstep bag (with
+    /clock): a controller that holds after T_f (hold_after_done) went on past it (issue 19: T_f
+    6.1 s and 7.0 s where the experiment is 5 s)."""
     entries = [("/uarm/controller/phase", 0, phase(0))]
     for k in range(31):
         stamp = k * H_NS
@@ -240,5 +246,34 @@ def test_score_crops_a_realtime_recording_to_its_experiment(tmp_path, capsys):
     assert record["L2_deg"] == pytest.approx(math.degrees(0.1))
     lockstep = write_bag(tmp_path / "lockstep", entries + [("/clock", 0, clock(0))],
                          custom_data={"controller": "h2", "disturbance": "none"})
-    assert score_main([str(lockstep), "--json", str(out)]) == 0  # a lockstep bag is scored whole
-    assert json.loads(out.read_text())[0]["T_f"] == pytest.approx(30 * H_NS * 1e-9)
+    assert score_main([str(lockstep), "--json", str(out)]) == 0
+    assert json.loads(out.read_text())[0] == {**record, "bag": str(lockstep)}
+
+
+@pytest.mark.parametrize("last_phase, complete", [(None, False), (3, True), (255, False)])
+def test_a_run_that_did_not_finish_is_flagged_in_its_record_and_its_table(tmp_path, capsys, last_phase, complete):
+    """issue 19: a faulted or cut-short run's bag was scored as an ordinary row. ``complete`` is
+    false unless the run reached phase 3 and never faulted (and the recorder closed the bag)."""
+    extra = [] if last_phase is None else [("/uarm/controller/phase", 10 * H_NS, phase(last_phase))]
+    bag = _short_run(tmp_path, f"run_{last_phase}", extra=extra)
+    out = tmp_path / "scores.json"
+    assert score_main([str(bag), "--json", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(out.read_text())[0]["complete"] is complete
+    assert ("| yes |" if complete else "| **no** |") in captured.out
+    assert ("never reached phase 3" in captured.err) is not complete
+
+
+def test_the_window_ends_at_the_reference_that_says_phase_3_whatever_the_phase_topic_says(tmp_path):
+    """The references carry their phase (frame_id ``phase=<n>``, stamped with the state they answer):
+    the window is exact even when the unstamped phase message was recorded a step early or late."""
+    entries = []
+    for k in range(31):
+        stamp = k * H_NS
+        entries.append(("/joint_states", stamp, joint_state(stamp, NAMES, [0.0, 0.1, 0.0], None, [1.0, 0, 0])))
+        said = 1 if k < 20 else 3
+        entries.append(("/uarm/controller/reference", stamp,
+                        joint_state(stamp, ["joint2"], [0.2], frame_id=f"phase={said}")))
+    entries += [("/uarm/controller/phase", 0, phase(1)), ("/uarm/controller/phase", 18 * H_NS, phase(3))]
+    run = experiment_window(load_run(write_bag(tmp_path / "early_phase", entries)))
+    assert run.stamps_ns[-1] == 20 * H_NS and run.run_finished and score_run(run).T_f == pytest.approx(0.020)

@@ -37,7 +37,7 @@ from .contract import ARRAY_STAMP_PREFIX, parse_array_stamp_label
 
 __all__ = ["MalformedMessage", "UnsupportedEncoding", "JointStateData", "ArrayData",
            "JointStateWriter", "ArrayWriter", "clock_bytes", "read_joint_state", "read_float64_array",
-           "leading_time", "leading_time_ns", "multiarray_first_label"]
+           "leading_time", "leading_time_ns", "multiarray_first_label", "read_uint8"]
 
 #: The encapsulation header of little-endian plain CDR, the one the writers produce.
 CDR_LE = b"\x00\x01\x00\x00"
@@ -414,3 +414,18 @@ def multiarray_first_label(data: bytes | memoryview) -> str | None:
     order = _order(data)
     count, pos = _u32(data, _HEADER, order)
     return _string(data, pos, order)[0] if count else None
+
+
+@_guarded
+def read_uint8(data: bytes | memoryview) -> int:
+    """The value of a serialized ``std_msgs/UInt8`` (the controller's phase).
+
+    Raises
+    ------
+    UnsupportedEncoding, MalformedMessage
+        Not plain CDR, or no byte after the header.
+    """
+    _order(data)
+    if len(data) <= _HEADER:
+        raise MalformedMessage(f"{len(data)} bytes: no UInt8 after the CDR header")
+    return int(data[_HEADER])

@@ -22,6 +22,8 @@ from ..scoring import (
     write_json,
 )
 from ..scoring.bagdata import experiment_window
+from ..atomic import check_writable
+from .common import command
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -31,15 +33,25 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag directories (sqlite3 or mcap)")
     parser.add_argument("--paper", action="store_true", help="show seed 000's Tables 6-8 values beside ours")
     parser.add_argument("--json", metavar="PATH", help="write one record per bag: bag, controller, "
-                                                        "disturbance, E_tau, L2_deg, L2_sq_deg, T_f")
+                                                        "disturbance, E_tau, L2_deg, L2_sq_deg, T_f, complete")
     parser.add_argument("--csv", metavar="PATH", help="write the same records as CSV")
     parser.add_argument("--plot", metavar="DIR", help="write per-run figures and comparison.png to DIR")
     return parser
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     """Console script ``score``."""
     args = build_parser().parse_args(argv)
+    try:  # every output path before any work
+        for path in (args.json, args.csv):
+            if path:
+                check_writable(path)
+        if args.plot:
+            check_writable(args.plot, directory=True)
+    except OSError as error:
+        print(f"score: {error}", file=sys.stderr)
+        return 2
     try:
         # a bag with the controller's phase messages is scored over the experiment (first
         # reference .. phase 3), as the study does: a realtime recording also holds idle time
@@ -71,16 +83,20 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _experiment(run: RunData) -> RunData:
-    """A realtime recording (no ``/clock``) cropped to its experiment window (first reference ..
-    phase 3), as the study scores it; a lockstep one spans exactly its run and is scored whole."""
-    return run if run.lockstep or not run.phases else experiment_window(run)
+    """A recording cropped to its experiment window (first reference .. phase 3), as the study
+    scores it, in every mode: a realtime one also holds idle time, a lockstep one whose controller
+    holds after T_f goes on past it. A bag without phases is scored whole."""
+    return experiment_window(run) if run.phases or run.reference_phases else run
 
 
 def run_warnings(run: RunData, score: RunScore) -> list[str]:
     """What a reader of the numbers should know about one bag (incomplete, gaps, labels)."""
     warnings = []
-    if not score.complete:
+    if not run.recording_complete:
         warnings.append(f"{run.bag}: the recorder did not close this bag (killed?): its last split is missing")
+    if not run.run_finished:
+        warnings.append(f"{run.bag}: the run never reached phase 3 (faulted or cut short): its scores cover "
+                        f"only what was recorded (complete: false)")
     if score.missing_periods:
         warnings.append(f"{run.bag}: {score.missing_periods} periods missing from {JOINT_STATES}; "
                         f"each recorded torque is held over the gap before it")

@@ -18,6 +18,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from .. import contract
+from ..wire import MalformedMessage, read_uint8
 from .timebase import PlantTimeBase, make_time_base
 from .topics import CONTRACT_TOPICS, StampSource, TopicSpec
 from .writer import RecordingError, SplitBagWriter
@@ -59,6 +60,21 @@ def _package_version() -> str:
         return version("uarm_control")
     except PackageNotFoundError:  # running from a source tree
         return "source"
+
+
+#: ``custom_data`` key: how far the recorded run got, from the last ``/uarm/controller/phase`` recorded
+#: (written with every closed split, so a killed recorder's bag says it too).
+RUN_STATE_KEY = "run_state"
+_RUN_STATES = {contract.Phase.IDLE: "not started", contract.Phase.PHASE1: "running", contract.Phase.PHASE2: "running",
+               contract.Phase.DONE: "done", contract.Phase.FAULT: "faulted"}
+
+
+def run_state(phase: int | None) -> str:
+    """``run_state`` of the last phase recorded (``None``: none yet): ``not started``, ``running``,
+    ``done``, ``faulted`` (or ``phase <n>`` for a value the contract does not have)."""
+    if phase is None:
+        return _RUN_STATES[contract.Phase.IDLE]
+    return _RUN_STATES.get(phase, f"phase {phase}")  # type: ignore[call-overload]
 
 
 class BagRecorder:
@@ -104,6 +120,8 @@ class BagRecorder:
         data = {"time_base": self.time_base.name, "split_seconds": f"{split_seconds:g}",
                 "recorder": f"uarm_control {_package_version()}"}
         data.update({str(k): str(v) for k, v in (custom_data or {}).items()})
+        if contract.PHASE in self.topics:
+            data[RUN_STATE_KEY] = run_state(None)
         self.writer = SplitBagWriter(path, tuple(topics), storage=storage, custom_data=data,
                                      split_seconds=split_seconds, fsync=fsync, clock=clock)
         self.counts = {name: 0 for name in self.topics}
@@ -161,6 +179,11 @@ class BagRecorder:
             self._flush_pending(stamp)
         self.writer.write(topic, stamp, data)
         self.counts[topic] += 1
+        if topic == contract.PHASE:
+            try:
+                self.writer.set_custom_data(RUN_STATE_KEY, run_state(read_uint8(data)))
+            except MalformedMessage:
+                pass  # stored as received; a malformed phase says nothing about the run
         return stamp
 
     def tick(self) -> bool:

@@ -25,10 +25,11 @@ def serialize(msg: object, msgtype: str) -> bytes:
 
 
 def joint_state(stamp_ns: int, names: Sequence[str], position: Sequence[float],
-                velocity: Sequence[float] | None = None, effort: Sequence[float] | None = None) -> bytes:
+                velocity: Sequence[float] | None = None, effort: Sequence[float] | None = None,
+                frame_id: str = "") -> bytes:
     n = len(position)
     msg = _T["sensor_msgs/msg/JointState"](
-        header=_T["std_msgs/msg/Header"](stamp=_time(stamp_ns), frame_id=""), name=list(names),
+        header=_T["std_msgs/msg/Header"](stamp=_time(stamp_ns), frame_id=frame_id), name=list(names),
         position=np.asarray(position, dtype=float),
         velocity=np.asarray(velocity if velocity is not None else [0.0] * n, dtype=float),
         effort=np.asarray(effort if effort is not None else [], dtype=float))

@@ -15,7 +15,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from ..contract import ARRAY_STAMP_PREFIX, RESET_SERVICE, parse_prefixed_int
+from ..contract import ARRAY_STAMP_PREFIX, REFERENCE_PHASE_PREFIX, RESET_SERVICE, Phase, parse_prefixed_int
 from ..recording.metadata import read_custom_data
 from ..recording.topics import CLOCK, COMMANDS, DISTURBANCE, JOINT_STATES, PHASE, REFERENCE
 from ..recording.writer import STATE_KEY
@@ -69,6 +69,9 @@ class RunData:
     was recorded, shape ``(N, n)``; ``None`` when the bag has no stamped disturbance messages."""
     command: np.ndarray | None = None
     """The ``/effort_controller/commands`` answer (N·m per joint) to each sample's state, likewise."""
+    reference_phases: list[tuple[int, int]] = field(default_factory=list)
+    """``(state stamp ns, phase)`` of every reference that says its phase (``frame_id`` ``phase=<n>``):
+    exact in every mode, unlike the arrival of the unstamped phase messages."""
 
     @property
     def lockstep(self) -> bool:
@@ -86,9 +89,20 @@ class RunData:
         return self.custom_data.get("disturbance") or None
 
     @property
-    def complete(self) -> bool:
+    def recording_complete(self) -> bool:
         """False if the recorder was killed (the bag lacks its last split)."""
         return self.custom_data.get(STATE_KEY, "complete") == "complete"
+
+    @property
+    def run_finished(self) -> bool:
+        """The bag shows the run reaching phase 3 (done) and never faulting (phase 255)."""
+        seen = {phase for _, phase in self.phases} | {phase for _, phase in self.reference_phases}
+        return Phase.DONE in seen and Phase.FAULT not in seen
+
+    @property
+    def complete(self) -> bool:
+        """The recording was closed and the run finished: its scores are the whole experiment's."""
+        return self.recording_complete and self.run_finished
 
     @property
     def time_s(self) -> np.ndarray:
@@ -167,6 +181,7 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:  # ~80 li
         wanted = [c for c in reader.connections if c.topic in needed or c.topic == PHASE.name or c.topic in answers]
         states: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         references: dict[int, tuple[list[str], np.ndarray]] = {}
+        reference_phases: dict[int, int] = {}
         phases: list[tuple[int, int]] = []
         arrivals: list[tuple[int, int]] = []  # (bag timestamp, stamp) of every joint state
         joint_names: list[str] | None = None
@@ -195,6 +210,9 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:  # ~80 li
                 names = list(msg.name)  # type: ignore[attr-defined]
                 ref = (names, _vector(msg.position, len(names), f"{REFERENCE.name} position",  # type: ignore[attr-defined]
                                       name, stamp))
+                said = parse_prefixed_int(msg.header.frame_id, REFERENCE_PHASE_PREFIX)  # type: ignore[attr-defined]
+                if said is not None:
+                    reference_phases[stamp] = said
                 previous_ref = references.setdefault(stamp, ref)
                 if previous_ref is not ref and (previous_ref[0] != ref[0] or
                                                 not np.array_equal(previous_ref[1], ref[1])):
@@ -214,7 +232,8 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:  # ~80 li
     run = _on_grid(name, joint_names, states, references, phases, custom)
     return replace(run, clock_messages=clock_messages,
                    disturbance_torque=_answers_on_grid(run, answers[DISTURBANCE.name]),
-                   command=_answers_on_grid(run, answers[COMMANDS.name]))
+                   command=_answers_on_grid(run, answers[COMMANDS.name]),
+                   reference_phases=sorted(reference_phases.items()))
 
 
 def _answers_on_grid(run: RunData, answers: dict[int, np.ndarray]) -> np.ndarray | None:
@@ -287,17 +306,20 @@ def _on_grid(name: str, joint_names: list[str], states: dict[int, tuple[np.ndarr
 
 def experiment_window(run: RunData) -> RunData:
     """``run`` cropped to the experiment: from the first sample that has a reference to the
-    first sample at or after the first phase-3 (done) message (the end when there is none).
+    first sample at or after the experiment's phase 3 (done); the end when it never got there.
 
-    A lockstep run recorded by the study already spans exactly that window; a realtime run
-    also holds the idle time before the controller started and after it finished, which would
-    dilute L2 (e = 0 where there is no reference) and lengthen T_f.
+    Phase 3 is read from the references' ``phase=<n>`` (stamped with the state they answer, so
+    exact in every mode), else from the first phase-3 message's bag time. A lockstep run recorded
+    by the study already spans exactly that window; a realtime run also holds the idle time before
+    the controller started, and a controller that holds after T_f (``hold_after_done``) goes on
+    answering: either would dilute L2 (e = 0 where there is no reference) and lengthen T_f.
     """
     has_reference = np.flatnonzero(~np.all(np.isnan(run.reference), axis=1))
     if has_reference.size == 0:
         raise BagError(f"{run.bag}: no sample has a reference; nothing to crop to")
     start = int(has_reference[0])
-    done = [stamp for stamp, phase in run.phases if phase == 3]
+    done = ([stamp for stamp, phase in run.reference_phases if phase == Phase.DONE] if run.reference_phases
+            else [stamp for stamp, phase in run.phases if phase == Phase.DONE])
     stop = len(run.stamps_ns) - 1
     if done:
         later = np.flatnonzero(run.stamps_ns >= done[0])

@@ -75,7 +75,8 @@ class RunScore:
         Periods absent from the grid (a step longer than 1.5 × the median counts as
         round(step / median) − 1): the torque of the next sample is held over them.
     complete
-        False if the bag was left open by a killed recorder.
+        False if the bag was left open by a killed recorder or its run never reached phase 3
+        (faulted, cut short): its scores are not the whole experiment's.
     """
 
     bag: str
@@ -95,9 +96,10 @@ class RunScore:
         return self.L2_deg ** 2
 
     def record(self) -> dict[str, object]:
-        """``{bag, controller, disturbance, E_tau, L2_deg, L2_sq_deg, T_f}`` (``score --json``)."""
+        """``{bag, controller, disturbance, E_tau, L2_deg, L2_sq_deg, T_f, complete}`` (``score --json``)."""
         return {"bag": self.bag, "controller": self.controller, "disturbance": self.disturbance,
-                "E_tau": self.E_tau, "L2_deg": self.L2_deg, "L2_sq_deg": self.L2_sq_deg, "T_f": self.T_f}
+                "E_tau": self.E_tau, "L2_deg": self.L2_deg, "L2_sq_deg": self.L2_sq_deg, "T_f": self.T_f,
+                "complete": self.complete}
 
 
 def missing_periods(stamps_ns: np.ndarray) -> int:

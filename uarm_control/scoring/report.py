@@ -66,7 +66,7 @@ def format_tables(scores: Sequence[RunScore], *, paper: bool = False) -> str:
         header = ["Configuration", "E_τ (N·m·s)", "L2 (°)", "L2² (°²)"]
         if paper:
             header += ["paper E_τ", "paper L2"]
-        header += ["T_f (s)", "bag"]
+        header += ["T_f (s)", "bag", "complete"]
         lines = [f"{table_title(disturbance)}", "",
                  "| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
         for score in rows:
@@ -74,7 +74,7 @@ def format_tables(scores: Sequence[RunScore], *, paper: bool = False) -> str:
             if paper:
                 value = paper_value(score.controller, score.disturbance)
                 cells += [f"{value[0]:.2f}", f"{value[1]:.1f}"] if value else ["–", "–"]
-            cells += [f"{score.T_f:.3f}", Path(score.bag).name]
+            cells += [f"{score.T_f:.3f}", Path(score.bag).name, "yes" if score.complete else "**no**"]
             lines.append("| " + " | ".join(cells) + " |")
         blocks.append("\n".join(lines))
     text = "\n\n".join(blocks)
@@ -95,7 +95,7 @@ def write_json(path: Path | str, scores: Sequence[RunScore]) -> None:
 
 def write_csv(path: Path | str, scores: Sequence[RunScore], *, paper: bool = False) -> None:
     """The records as CSV (plus ``paper_E_tau``, ``paper_L2_deg`` with ``paper``), atomically."""
-    fields = ["bag", "controller", "disturbance", "E_tau", "L2_deg", "L2_sq_deg", "T_f"]
+    fields = ["bag", "controller", "disturbance", "E_tau", "L2_deg", "L2_sq_deg", "T_f", "complete"]
     if paper:
         fields += ["paper_E_tau", "paper_L2_deg"]
     buffer = io.StringIO()
