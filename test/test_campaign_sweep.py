@@ -32,15 +32,6 @@ NODES = nominal_nodes("calibrated")
 NOMINAL = NODES[0]
 
 
-@pytest.fixture(scope="module")
-def design_file(tmp_path_factory):
-    from uarm_control.cli.design import main
-
-    path = tmp_path_factory.mktemp("design") / "design.json"
-    assert main(["--json", str(path), "--no-lmi", "-q", "--methods", "hinf"]) == 0
-    return path
-
-
 # -- the perturbation model -------------------------------------------------------------------------------
 def test_a_sample_depends_on_seed_and_index_only():
     forward = [sample_parameters(7, i, NOMINAL) for i in range(5)]
@@ -162,7 +153,7 @@ def local_sweep(tmp_path_factory, design_file):
     return out, outcome
 
 
-def test_a_small_sweep_on_a_local_cluster(local_sweep):
+def test_a_small_sweep_on_a_local_cluster(local_sweep, design_file):
     out, outcome = local_sweep
     header, runs = load_results(out / "results.json")
     assert outcome.ran == 6 and not outcome.errors and outcome.workers == 2

@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -28,7 +29,7 @@ from uarm_control.harness.domain import (
     release_domain,
 )
 from uarm_control.harness.processes import NodeProcesses
-from uarm_control.harness.study import MARKER, prepare_output
+from uarm_control.harness.study import MARKER, STARTED_MARKER, prepare_output
 
 
 def test_a_claimed_domain_is_nobody_elses_until_released():
@@ -106,6 +107,19 @@ def test_a_study_replaces_only_its_own_output(tmp_path):
     (previous / "report.md").write_text("old")
     (previous / "notes.txt").write_text("mine")
     prepare_output(previous, overwrite=False)
-    assert sorted(p.name for p in previous.iterdir()) == ["bags", "notes.txt"] and not any((previous / "bags").iterdir())
+    assert sorted(p.name for p in previous.iterdir()) == [STARTED_MARKER, "bags", "notes.txt"]
+    assert not any((previous / "bags").iterdir())
     prepare_output(foreign, overwrite=True)  # --overwrite: the study's files go, the user's stay
-    assert sorted(p.name for p in foreign.iterdir()) == ["bags", "keep.txt"]
+    assert sorted(p.name for p in foreign.iterdir()) == [STARTED_MARKER, "bags", "keep.txt"]
+
+
+def test_a_study_marks_its_folder_first_so_a_failed_one_is_replaced_by_the_next(tmp_path):
+    """issue 19: a study that died before writing results.json left a folder the next one refused."""
+    out = prepare_output(tmp_path / "study", overwrite=False)
+    assert (out / STARTED_MARKER).is_file() and not (out / MARKER).exists()
+    (out / "bags" / "ct_td1").mkdir()  # what a killed study leaves: bags, no results
+    (out / "design.json").write_text("{}")
+    prepare_output(out, overwrite=False)  # accepted and emptied, no --overwrite needed
+    assert sorted(p.name for p in out.iterdir()) == [STARTED_MARKER, "bags"] and not any((out / "bags").iterdir())
+    with pytest.raises(OSError, match="cannot|not a folder|Permission|No such"):
+        prepare_output(Path("/proc/uarm_study"), overwrite=False)

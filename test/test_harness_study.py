@@ -15,15 +15,6 @@ from uarm_control.sim.config import RigConfig
 from uarm_control.sim.rig import RigSimulator
 
 
-@pytest.fixture(scope="module")
-def design_file(tmp_path_factory):
-    from uarm_control.cli.design import main
-
-    path = tmp_path_factory.mktemp("design") / "design.json"
-    assert main(["--json", str(path), "--no-lmi", "-q", "--methods", "hinf"]) == 0
-    return path
-
-
 def test_reduced_study_records_scores_and_reports(tmp_path, design_file, capsys):
     out = tmp_path / "study"
     assert study(["--output", str(out), "--design-file", str(design_file), "--laws", "hinf",
@@ -66,7 +57,7 @@ def test_the_study_runs_on_the_rig_it_is_given(tmp_path, design_file):
     rig.write_text((config_dir() / "plant.yaml").read_text().replace("command_delay: 0", "command_delay: 3"))
     out = tmp_path / "study"
     assert study(["--output", str(out), "--laws", "ct", "--disturbances", "none", "--no-progress",
-                  "--no-figures", "--rig", str(rig)]) == 0
+                  "--no-figures", "--rig", str(rig), "--design-file", str(design_file)]) == 0
     effort = load_run(out / "bags" / "ct_none").effort
     clean = run_loop(RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"]),
                      ApaExperiment(build_model("uarm2"), load_law("ct", "", 1e-3).gains, None))
@@ -76,3 +67,32 @@ def test_the_study_runs_on_the_rig_it_is_given(tmp_path, design_file):
     with pytest.raises(SystemExit, match="nor a params file"):
         study(["--output", str(tmp_path / "other"), "--rig", "no_such_rig", "--no-progress"])
     assert not (tmp_path / "other").exists()
+
+
+def test_a_faulted_run_is_reported_at_once_in_one_line_and_the_study_says_what_failed(tmp_path, design_file,
+                                                                                      capsys):
+    """issue 19: a faulted run raised only after every other run had finished, its bag said
+    complete, and the failed study's folder blocked the next one. Here both runs are on a rig whose
+    speed limit (0.05 rad/s) stops it in phase 1 (an emergency stop engages every brake, which the
+    controller sees as a brake changed by someone else); the next study, on the clean rig, completes."""
+    from uarm_control.harness.config import config_dir
+    rig = tmp_path / "stops.yaml"
+    rig.write_text((config_dir() / "plant.yaml").read_text() + "    max_velocity: 0.05\n")
+    out = tmp_path / "study"
+    code = study(["--output", str(out), "--laws", "ct", "--disturbances", "none", "td1", "--no-figures",
+                  "--rig", str(rig), "--design-file", str(design_file), "--jobs", "1"])
+    captured = capsys.readouterr()
+    assert code == 1
+    lines = [line for line in captured.err.splitlines() if "DID NOT COMPLETE" in line]
+    assert len(lines) == 2 and all("actuator changed" in line for line in lines), captured.err
+    assert "2 of 2 runs did not complete (ct/none, ct/td1)" in captured.err
+    results = json.loads((out / "results.json").read_text())
+    assert [r["complete"] for r in results["runs"]] == [False, False]
+    assert all(r["fault_reason"].startswith("actuator changed") for r in results["runs"])
+    assert [s["complete"] for s in results["scores"]] == [False, False]
+    from uarm_control.recording.metadata import read_custom_data
+    assert read_custom_data(out / "bags" / "ct_td1")["run_state"] == "faulted"
+    # the next study replaces the folder without --overwrite
+    assert study(["--output", str(out), "--laws", "ct", "--disturbances", "none", "--no-figures", "--no-progress",
+                  "--rig", "default", "--design-file", str(design_file)]) == 0
+    assert json.loads((out / "results.json").read_text())["runs"][0]["complete"] is True

@@ -93,15 +93,6 @@ def run(domain_id, law="ct", disturbance="none", design_file="", plant=None):
     return outcome, collector["node"]
 
 
-@pytest.fixture(scope="session")
-def design_file(tmp_path_factory):
-    from uarm_control.cli.design import main
-
-    path = tmp_path_factory.mktemp("design") / "design.json"
-    assert main(["--json", str(path), "--no-lmi", "-q"]) == 0
-    return path
-
-
 @pytest.mark.parametrize("law", APA_LAWS)
 def test_every_law_reaches_the_targets_with_the_brakes_respected(domain_id, design_file, law):
     outcome, c = run(domain_id, law, design_file=design_file if law != "ct" else "")

@@ -6,6 +6,7 @@ name: it sees either the previous content or the new one.
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -76,4 +77,34 @@ def save_figure(figure, path: Path | str, *, dpi: int = 110) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as temporary:
         figure.savefig(temporary, dpi=dpi)
+    return path
+
+
+def check_writable(path: Path | str, *, directory: bool = False) -> Path:
+    """Check, before any work, that ``path`` (a file, or with ``directory`` a folder) can be written:
+    a probe file is created and removed in its folder, or in the nearest existing ancestor when the
+    folder is still to be made (permission bits say nothing for root or on /proc). Nothing is left
+    behind. A tool calls it on every output path first, so bad input fails at once, naming the path,
+    not after minutes of work naming a temporary file.
+
+    Raises
+    ------
+    OSError
+        Why it cannot be written, the path named in the message.
+    """
+    path = Path(path)
+    if directory and path.exists() and not path.is_dir():
+        raise NotADirectoryError(f"cannot write {path}: it exists and is not a folder")
+    if not directory and path.is_dir():
+        raise IsADirectoryError(f"cannot write {path}: it is a folder, not a file")
+    folder = path if directory else path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        if not folder.is_dir():
+            raise NotADirectoryError(f"{folder} is not a folder")
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as error:
+        raise OSError(f"cannot write {path}: {getattr(error, 'strerror', None) or error}") from None
     return path

@@ -21,10 +21,13 @@ from typing import Any, Callable, Iterable, Iterator
 import dask
 from distributed import Client, LocalCluster, as_completed, get_worker
 
+from ..network import LOOPBACK, network_open
 from .task import SweepRun, run_sweep_task
 
 __all__ = ["Cluster", "open_cluster", "run_on_cluster", "RunError"]
 
+#: Port of the local cluster's dashboard (Dask's default).
+DASHBOARD_PORT = 8787
 #: Environment of the local workers: one BLAS thread each (the cores are the workers').
 WORKER_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                       "NUMBA_NUM_THREADS": "1"}
@@ -53,9 +56,11 @@ class Cluster:
 
 
 def open_cluster(scheduler: str | None = None, workers: int | None = None,
-                 dashboard_address: str = ":8787") -> Cluster:
+                 dashboard_address: str | None = None) -> Cluster:
     """Connect to ``scheduler`` (``tcp://host:8786``) or start a ``LocalCluster`` of ``workers``
-    single-threaded worker processes (default: one per core).
+    single-threaded worker processes (default: one per core). The local cluster's scheduler,
+    workers and dashboard (``dashboard_address``, default port 8787) listen on loopback only
+    unless ``UARM_NETWORK=open`` (:mod:`uarm_control.network`).
 
     Raises
     ------
@@ -69,8 +74,11 @@ def open_cluster(scheduler: str | None = None, workers: int | None = None,
     count = workers or os.cpu_count() or 1
     # spawn, whatever the user's Dask configuration says: a worker process starts clean
     dask.config.set({"distributed.worker.multiprocessing-method": "spawn"})
-    local = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=dashboard_address,
-                         silence_logs=logging.WARNING, env=WORKER_ENVIRONMENT)
+    host = None if network_open() else LOOPBACK
+    if dashboard_address is None:
+        dashboard_address = f"{host or ''}:{DASHBOARD_PORT}"
+    local = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, host=host,
+                         dashboard_address=dashboard_address, silence_logs=logging.WARNING, env=WORKER_ENVIRONMENT)
     return Cluster(Client(local), local, count)
 
 

@@ -48,7 +48,8 @@ class SweepOptions:
     design_file: str | None = None
     progress: bool = True
     report: bool = True
-    dashboard_address: str = ":8787"
+    dashboard_address: str | None = None
+    """``None``: loopback port 8787 (every interface with ``UARM_NETWORK=open``)."""
     command: str = "sweep"
 
 

@@ -32,6 +32,8 @@ from ..experiment import ExperimentParameters
 from ..harness.config import RIGS, rig_plant_parameters
 from ..scoring import load_run
 from ..scoring.bagdata import BagError
+from ..atomic import check_writable
+from .common import command
 
 __all__ = ["build_parser", "main"]
 
@@ -100,6 +102,7 @@ def _design_file(args: argparse.Namespace, log) -> str:
     return str(path)
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     log = (lambda message: print(message, file=sys.stderr, flush=True))
@@ -110,7 +113,9 @@ def main(argv: list[str] | None = None) -> int:
         options = FitOptions(workers=args.workers, max_evaluations=args.max_evaluations,
                              time_limit_s=args.time_limit, seed=args.seed,
                              refine_evaluations=args.refine_evaluations)
-        args.output.parent.mkdir(parents=True, exist_ok=True)
+        check_writable(args.output)
+        if args.json:
+            check_writable(args.json)
         measured = {}
         if args.bags and any(p.name == "command_delay" for p in fit):
             measured = _measure_delay(args.bags, next(p for p in fit if p.name == "command_delay"), base)
@@ -122,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
             design = _design_file(args, log)
             fit_cases, held_cases = table_cases(design)
             objective = TableObjective(base, fit, fit_cases, table_targets(), args.l2_reading)
-    except (ValueError, FileNotFoundError, BagError) as error:
+    except (ValueError, OSError, BagError) as error:
         print(f"calibrate: {error}", file=sys.stderr)
         return 2
     result = fit_rig(objective, fit, base, options, progress=not args.no_progress) if fit else None

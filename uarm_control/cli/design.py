@@ -21,7 +21,7 @@ import sys
 import time
 
 from .. import seed004
-from ..atomic import atomic_write_text
+from ..atomic import atomic_write_text, check_writable
 from ..contract import SEED000, SEED001, SEED004
 from ..synthesis.bounded import SynthesisTimeout, WorkerError
 from ..synthesis.design_file import DesignFileError, design_to_dict, write_design_file
@@ -40,6 +40,7 @@ from ..synthesis.seed004.analysis import design_seed004
 from ..synthesis.seed004.design_file import seed004_design_to_dict, write_seed004_design
 from ..synthesis.seed004.figures import make_seed004_figures
 from ..synthesis.seed004.lmi import LmiInfeasibleError
+from .common import command
 
 __all__ = ["main", "build_parser"]
 
@@ -77,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``design`` console script."""
     args = build_parser().parse_args(argv)
@@ -85,6 +87,15 @@ def main(argv: list[str] | None = None) -> int:
         if not args.quiet:
             print(msg, flush=True)
 
+    try:  # every output path before any work
+        check_writable(args.json)
+        if args.report:
+            check_writable(args.report)
+        if args.figures:
+            check_writable(args.figures, directory=True)
+    except OSError as exc:
+        print(f"design: error: {exc}", file=sys.stderr)
+        return 2
     if args.seed == SEED001:
         return _seed001(args.json, log)
     if args.seed == SEED004:
@@ -122,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             render_report(data, figures, args.report, cmd)
             log(f"wrote {args.report}")
     except (IllPosedPlantError, MixedSynthesisError, RiccatiError, SynthesisTimeout,
-            WorkerError, DesignFileError, OSError) as exc:
+            WorkerError, DesignFileError, OSError, ValueError) as exc:
         print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
     return 0

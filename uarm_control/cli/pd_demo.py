@@ -13,10 +13,12 @@ import os
 
 from ..harness.demo import run_demo
 from ..network import localhost_only
+from .common import command
 
 __all__ = ["main"]
 
 
+@command
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="pd_demo", description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=2.0, help="simulated seconds of PD control")

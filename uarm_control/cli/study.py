@@ -33,6 +33,7 @@ from ..harness.config import DEFAULT_RIG, RIGS, rig_plant_parameters
 from ..harness.seed001 import run_seed001
 from ..harness.seed004 import run_seed004
 from ..harness.study import MARKER, StudyOptions, prepare_output, run_study
+from .common import command
 
 __all__ = ["build_parser", "main"]
 
@@ -94,6 +95,7 @@ class Progress:
         sys.stderr.flush()
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     jobs = 1 if args.realtime else (args.jobs or min(len(args.laws) * len(args.disturbances), os.cpu_count() or 1))
@@ -108,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"study: {error}") from None
     try:
         out = prepare_output(options.output, options.overwrite)
-    except FileExistsError as error:
+    except OSError as error:  # FileExistsError included: a foreign folder
         raise SystemExit(f"study: {error}") from None
     if args.seed == SEED001:
         return _seed001(args, out, jobs)
@@ -117,13 +119,17 @@ def main(argv: list[str] | None = None) -> int:
     progress = Progress(len(options.laws) * len(options.disturbances), enabled=not args.no_progress)
 
     def done(record: dict) -> None:
-        progress.finish_one(f"{record['law'] + '/' + record['disturbance']:<12s} plant time "
-                            f"{record['plant_time_s']:.3f} s in {record['wall_time_s']:.1f} s wall")
+        label = record["law"] + "/" + record["disturbance"]
+        if not record["complete"]:  # at once, in one line
+            progress.finish_one(f"{label:<12s} DID NOT COMPLETE: {record['fault_reason'] or 'cut short'}")
+            return
+        progress.finish_one(f"{label:<12s} plant time {record['plant_time_s']:.3f} s in "
+                            f"{record['wall_time_s']:.1f} s wall")
 
     try:
         result = run_study(options, lambda message: print(message, flush=True),
                            on_progress=progress.update, on_done=done)
-    except FileNotFoundError as error:
+    except (FileNotFoundError, ValueError) as error:
         raise SystemExit(f"study: {error}") from None
     print()
     print(result.table5_text)
@@ -132,6 +138,11 @@ def main(argv: list[str] | None = None) -> int:
     print(result.summary)
     print(f"wrote {out / MARKER}, {out / 'report.md'}, {len(result.runs)} bags in {out / 'bags'}"
           + (f", {len(result.figures)} figures in {out / 'figures'}" if result.figures else ""))
+    if result.incomplete:
+        names = ", ".join(f"{r['law']}/{r['disturbance']}" for r in result.incomplete)
+        print(f"study: {len(result.incomplete)} of {len(result.runs)} runs did not complete ({names}); "
+              f"their records say complete: false", file=sys.stderr)
+        return 1
     return 0
 
 

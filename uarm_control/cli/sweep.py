@@ -25,6 +25,8 @@ from ..campaign.records import SweepMismatch
 from ..campaign.sweep import SweepOptions, run_sweep
 from ..contract import APA_LAWS, SEED000_DISTURBANCE_PROFILES
 from ..harness.config import DEFAULT_RIG, RIGS
+from ..atomic import check_writable
+from .common import command
 
 __all__ = ["build_parser", "main"]
 
@@ -65,12 +67,14 @@ def build_parser() -> argparse.ArgumentParser:
                         f"(default: {DEFAULT_RIG})")
     p.add_argument("--config", type=Path, help="folder with plant.yaml, controller.yaml, disturbance.yaml")
     p.add_argument("--design-file", help="the nominal design to run (default: DIR/design.json, else designed now)")
-    p.add_argument("--dashboard-address", default=":8787", help="LocalCluster's dashboard (default: :8787)")
+    p.add_argument("--dashboard-address", default=None,
+                   help="LocalCluster's dashboard (default: 127.0.0.1:8787; every interface with UARM_NETWORK=open)")
     p.add_argument("--no-report", action="store_true", help="skip report.md and the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
+@command
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.seed < 0 or args.samples < 0:
@@ -83,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
                            dashboard_address=args.dashboard_address,
                            command=" ".join(["sweep", *(sys.argv[1:] if argv is None else argv)]))
     try:
+        check_writable(args.output, directory=True)
         outcome = run_sweep(options, log=lambda message: print(message, flush=True))
     except (SweepMismatch, FileExistsError, FileNotFoundError, ValueError, OSError) as error:
         print(f"sweep: {error}", file=sys.stderr)

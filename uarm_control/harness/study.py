@@ -19,13 +19,15 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..atomic import atomic_write_text
+from ..interrupts import ignore_interrupts
 from ..contract import (
     APA_LAWS,
     COMPUTED_TORQUE,
     NO_DISTURBANCE,
     SEED000_DISTURBANCE_PROFILES,
+    Phase,
 )
-from ..scoring import format_tables, load_run, score_run
+from ..scoring import BagError, format_tables, load_run, score_run
 from ..scoring.bagdata import experiment_window
 from ..scoring.metrics import RunScore
 from ..scoring.plots import plot_comparison, plot_run
@@ -38,11 +40,14 @@ from .inprocess import RunSpec, recorder_factory, run_experiment
 from .machine import machine
 from .processes import run_in_processes
 
-__all__ = ["MARKER", "StudyOptions", "StudyRun", "StudyResult", "prepare_output", "run_design",
+__all__ = ["MARKER", "STARTED_MARKER", "StudyOptions", "StudyRun", "StudyResult", "prepare_output", "run_design",
            "run_one", "run_all", "run_study"]
 
-#: The file that marks a folder as a previous study's output (which a new study may replace).
+#: The file a finished study writes (its results), which also marks a folder as a study's output.
 MARKER = "results.json"
+#: Written first, before any other output: a study that failed or was killed midway leaves a
+#: folder that the next study recognises as a study's and replaces.
+STARTED_MARKER = ".uarm_study"
 
 
 @dataclass(frozen=True)
@@ -94,17 +99,26 @@ class StudyResult:
     summary: str
     figures: list[Path] = field(default_factory=list)
 
+    @property
+    def incomplete(self) -> list[dict[str, Any]]:
+        """The run records that did not complete (faulted, failed, cut short)."""
+        return [r for r in self.runs if not r["complete"]]
+
 
 #: What a study writes into its output folder (and so what replacing one deletes).
-STUDY_OUTPUTS = (MARKER, "report.md", "design.json", "bags", "figures")
+STUDY_OUTPUTS = (MARKER, STARTED_MARKER, "report.md", "design.json", "bags", "figures")
 
 
 def prepare_output(path: Path, overwrite: bool) -> Path:
-    """Create the output folder. A previous study's output (it holds :data:`MARKER`) is replaced;
-    with ``overwrite`` the study's own files and folders (:data:`STUDY_OUTPUTS`) in any folder are
-    replaced and everything else in it is kept; anything else is refused (``FileExistsError``)."""
+    """Create the output folder and mark it as a study's (:data:`STARTED_MARKER`) before anything
+    else is written. A previous study's output (it holds either marker, finished or not) is
+    replaced; with ``overwrite`` the study's own files and folders (:data:`STUDY_OUTPUTS`) in any
+    folder are replaced and everything else in it is kept; anything else is refused
+    (``FileExistsError``). ``OSError`` when the folder cannot be made or written."""
+    if path.exists() and not path.is_dir():
+        raise FileExistsError(f"{path} exists and is not a folder; choose another --output")
     if path.exists() and any(path.iterdir()):
-        if not (overwrite or (path / MARKER).exists()):
+        if not (overwrite or (path / MARKER).exists() or (path / STARTED_MARKER).exists()):
             raise FileExistsError(f"{path} exists and is not a previous study's output "
                                   f"(no {MARKER}); choose another --output or pass --overwrite")
         for name in STUDY_OUTPUTS:
@@ -114,6 +128,7 @@ def prepare_output(path: Path, overwrite: bool) -> Path:
             elif target.exists() or target.is_symlink():
                 target.unlink()
     (path / "bags").mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path / STARTED_MARKER, "a uarm_control study writes here; the next study replaces it\n")
     return path
 
 
@@ -139,37 +154,51 @@ def _run_lockstep(run: StudyRun, bag: Path, domain: int, progress: Callable[[flo
     spec = RunSpec(experiment_parameters(run.law, run.profile, run.design_file, config, rig=run.rig))
     recorder = recorder_factory(bag, storage=run.storage, controller=run.law, disturbance=run.profile,
                                 design_file="" if run.law == COMPUTED_TORQUE else run.design_file)
-    outcome = run_experiment(spec, domain_id=domain, extra_nodes=[recorder], on_progress=progress, quiet=True)
+    outcome = run_experiment(spec, domain_id=domain, extra_nodes=[recorder], on_progress=progress, quiet=True,
+                             raise_on_fault=False)
     return {"mode": "lockstep, in process", "plant_time_s": outcome.plant_time, "steps": outcome.steps,
-            "final_positions_deg": [round(math.degrees(x), 4) for x in outcome.final_positions]}
+            "final_positions_deg": [round(math.degrees(x), 4) for x in outcome.final_positions],
+            "fault_reason": outcome.fault_reason if outcome.final_phase == Phase.FAULT else ""}
 
 
 def run_one(run: StudyRun, domain: int | None = None,
-            progress: Callable[[float], None] | None = None) -> tuple[dict[str, Any], RunScore]:
-    """Run, record, score and plot one experiment; returns ``(run record, RunScore)``.
+            progress: Callable[[float], None] | None = None) -> tuple[dict[str, Any], RunScore | None]:
+    """Run, record, score and plot one experiment; returns ``(run record, RunScore or None)``.
 
-    Without ``domain`` the run claims a free ROS domain of its own (parallel workers).
+    Never raises for what the run did: a run that faulted, failed or left an unscorable bag gives
+    a record with ``complete`` false and ``fault_reason`` saying why (its bag, if any, is kept and
+    says so too: ``custom_data`` ``run_state``). Without ``domain`` the run claims a free ROS
+    domain of its own (parallel workers).
     """
     if domain is None:
         with private_domain() as claimed:
             return run_one(run, claimed, progress)
     bag = Path(run.bag)
     t0 = time.perf_counter()
-    if run.realtime:
-        outcome = run_in_processes(run.law, run.profile, run.design_file, bag, domain_id=domain,
-                                   storage=run.storage, config=Path(run.config) if run.config else None,
-                                   on_progress=progress, rig=run.rig)
-    else:
-        outcome = _run_lockstep(run, bag, domain, progress)
-    record = {"law": run.law, "disturbance": run.profile, "bag": str(bag),
-              "wall_time_s": round(time.perf_counter() - t0, 3), **outcome}
+    record: dict[str, Any] = {"law": run.law, "disturbance": run.profile, "bag": str(bag)}
+    try:
+        if run.realtime:
+            outcome = run_in_processes(run.law, run.profile, run.design_file, bag, domain_id=domain,
+                                       storage=run.storage, config=Path(run.config) if run.config else None,
+                                       on_progress=progress, rig=run.rig)
+            outcome["fault_reason"] = ""
+        else:
+            outcome = _run_lockstep(run, bag, domain, progress)
+    except (RuntimeError, OSError, ValueError) as error:
+        outcome = {"plant_time_s": None, "fault_reason": f"{type(error).__name__}: {error}"}
+    record.update({"wall_time_s": round(time.perf_counter() - t0, 3), **outcome})
     t1 = time.perf_counter()
-    # scored over the experiment (first reference .. phase 3): identical to the whole bag for a
-    # lockstep run, without the idle time around a realtime one
-    data = experiment_window(load_run(bag, need_phase=True))
-    score = score_run(data)
+    score: RunScore | None = None
+    try:
+        # scored over the experiment (first reference .. phase 3): the whole bag for a lockstep
+        # run, without the idle time around a realtime one
+        data = experiment_window(load_run(bag, need_phase=True))
+        score = score_run(data)
+    except BagError as error:
+        record["fault_reason"] = record["fault_reason"] or f"unscorable bag: {error}"
     record["scoring_time_s"] = round(time.perf_counter() - t1, 3)
-    if run.figures:
+    record["complete"] = bool(score is not None and score.complete and not record["fault_reason"])
+    if score is not None and run.figures:
         figure = bag.parent.parent / "figures" / f"{run.law}_{run.profile}.png"
         figure.parent.mkdir(exist_ok=True)
         plot_run(data, figure, score)
@@ -180,8 +209,9 @@ def run_one(run: StudyRun, domain: int | None = None,
 def run_all(options: StudyOptions, design: Callable[[], Path],
             on_progress: Callable[[str, float], None] | None = None,
             on_done: Callable[[dict[str, Any]], None] | None = None) -> tuple[list[dict[str, Any]], list[RunScore]]:
-    """Run every law × disturbance, ``options.jobs`` at a time; returns the run records and scores
-    in (law, disturbance) order.
+    """Run every law × disturbance, ``options.jobs`` at a time; returns the run records (in (law,
+    disturbance) order) and the scores of those that could be scored. A run that fails is
+    reported through ``on_done`` as it finishes, like any other, and the others go on.
 
     ``design()`` returns the design file; with parallel jobs the ``ct`` runs, which need none,
     start while it is being computed. ``on_progress(label, fraction)`` reports the progress of a
@@ -191,7 +221,7 @@ def run_all(options: StudyOptions, design: Callable[[], Path],
     combos = list(product(options.laws, options.disturbances))
     final_time = float(experiment_parameters(COMPUTED_TORQUE, NO_DISTURBANCE, "", options.config)
                        .complete()[1]["final_time"])
-    results: dict[int, tuple[dict[str, Any], RunScore]] = {}
+    results: dict[int, tuple[dict[str, Any], RunScore | None]] = {}
 
     def study_run(index: int, design_file: Path | str) -> StudyRun:
         law, profile = combos[index]
@@ -199,7 +229,7 @@ def run_all(options: StudyOptions, design: Callable[[], Path],
                         options.storage, options.realtime, str(options.config) if options.config else None,
                         options.figures, options.rig)
 
-    def done(index: int, result: tuple[dict[str, Any], RunScore]) -> None:
+    def done(index: int, result: tuple[dict[str, Any], RunScore | None]) -> None:
         results[index] = result
         if on_done is not None:
             on_done(result[0])
@@ -213,16 +243,30 @@ def run_all(options: StudyOptions, design: Callable[[], Path],
                     lambda t, label=run.label: on_progress(label, t / final_time))
                 done(index, run_one(run, domain, report))
     else:
-        with ProcessPoolExecutor(max_workers=options.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(run_one, study_run(i, "")): i
-                       for i, (law, _) in enumerate(combos) if law == COMPUTED_TORQUE}
-            design_file = design()  # meanwhile the ct runs go on in the workers
-            futures.update({pool.submit(run_one, study_run(i, design_file)): i
-                            for i, (law, _) in enumerate(combos) if law != COMPUTED_TORQUE})
-            for future in as_completed(futures):
-                done(futures[future], future.result())
+        with ProcessPoolExecutor(max_workers=options.jobs, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=ignore_interrupts) as pool:
+            try:
+                futures = {pool.submit(run_one, study_run(i, "")): i
+                           for i, (law, _) in enumerate(combos) if law == COMPUTED_TORQUE}
+                design_file = design()  # meanwhile the ct runs go on in the workers
+                futures.update({pool.submit(run_one, study_run(i, design_file)): i
+                                for i, (law, _) in enumerate(combos) if law != COMPUTED_TORQUE})
+                for future in as_completed(futures):  # each reported as it finishes
+                    index = futures[future]
+                    try:
+                        result = future.result()
+                    except Exception as error:  # a worker that died: the run's record says so
+                        law, profile = combos[index]
+                        result = ({"law": law, "disturbance": profile,
+                                   "bag": str(options.output / "bags" / f"{law}_{profile}"),
+                                   "plant_time_s": None, "complete": False,
+                                   "fault_reason": f"{type(error).__name__}: {error}"}, None)
+                    done(index, result)
+            except KeyboardInterrupt:  # the workers ignore it and finish their run; nothing new starts
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
     ordered = [results[i] for i in range(len(combos))]
-    return [r for r, _ in ordered], [s for _, s in ordered]
+    return [r for r, _ in ordered], [s for _, s in ordered if s is not None]
 
 
 def run_study(options: StudyOptions, log: Callable[[str], None],
@@ -248,10 +292,14 @@ def run_study(options: StudyOptions, log: Callable[[str], None],
     if options.figures:
         figures.append(plot_comparison(scores, out / "figures" / "comparison.png", paper=True))
     total = time.perf_counter() - wall0
-    simulated = sum(r["plant_time_s"] for r in runs)
+    simulated = sum(r["plant_time_s"] or 0.0 for r in runs)
     summary = (f"design {design_time:.1f} s; {len(runs)} runs ({simulated:.1f} s of plant time, recorded, "
                f"scored, plotted) {options.jobs} at a time: {runs_time:.1f} s wall including the design; "
                f"study total {total:.1f} s")
+    failed = [r for r in runs if not r["complete"]]
+    if failed:
+        summary += (f"; {len(failed)} of {len(runs)} runs did not complete: "
+                    + "; ".join(f"{r['law']}/{r['disturbance']} ({r['fault_reason'] or 'cut short'})" for r in failed))
     results = {
         "study": {"command": options.command,
                   "mode": "realtime, separate processes" if options.realtime else "lockstep, in process",
