@@ -45,9 +45,9 @@ M_S_DB: float = -8.0
 W_P_ZEROS: tuple[float, ...] = (50.0, 15.0, 5.0)
 W_P_POLES: tuple[float, ...] = (0.2, 0.001, 0.001)
 W_P_GAIN: float = 1.0 / 500.0
-#: the slow double pole used for the LMI designs: 0.01 instead of the printed 0.001 (deviation,
-#: assumptions F9): with 0.001 no SDP solver here returns a certificate (docs/seed004.md).
-W_P_SLOW_POLE_LMI: float = 0.01
+#: the designs use W_P as printed; the LMIs are solved with its slow factor
+#: ``W_I = (s + 5)(s + 15)/(s + 0.001)²`` moved into the controller's measurement path
+#: (``K = K̃ W_I``, assumptions F9).
 
 # -- Section 6: published results ------------------------------------------------------------------------------
 #: "a controller K of order n_K = 6 is obtained"

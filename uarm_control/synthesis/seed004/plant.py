@@ -16,6 +16,10 @@ so that ``F_l(P, K) = [W_P S; M_S S; W_u K S; W_T T]`` with ``S = (1 + G K)⁻¹
 explicitly (states ``[x̃; x_{W_P}]``, the plant's first) so that the uncertainty channel (eq. 24)
 is known exactly: ``L = (L̃; 0)``, ``R = (R̃, 0)`` in this state order (the seed writes the zero
 block first: MATLAB's state order). The test compares it with :func:`control.augw`.
+
+The LMIs are solved on :func:`synthesis_plant`, the same channels with the measurement filtered by
+the slow factor ``W_I`` of ``W_P = W_R W_I`` (the seed's near-origin "integrator", its double pole
+at −0.001); the controller is ``K = K̃ W_I`` (assumptions F9).
 """
 from __future__ import annotations
 
@@ -29,8 +33,8 @@ from ... import seed004
 from ..lti import SS, series
 
 __all__ = ["JointParameters", "StiffnessUncertainty", "linearized_joint", "uncertain_joint",
-           "performance_weight", "balanced_realization", "Weights", "GeneralizedPlant004", "generalized_plant",
-           "input_weighted_plant"]
+           "performance_weight", "split_performance_weight", "balanced_realization", "Weights",
+           "GeneralizedPlant004", "generalized_plant", "SynthesisPlant004", "synthesis_plant"]
 
 
 @dataclass(frozen=True)
@@ -136,39 +140,71 @@ def balanced_realization(W: SS) -> SS:
 def performance_weight(balanced: bool = True, slow_pole: float | None = None) -> SS:
     """``W_P(s)`` of eq. 23b, by default in a balanced realization.
 
-    ``slow_pole`` replaces the double pole at −0.001 (``None``: the seed's value); the LMI
-    designs use :data:`uarm_control.seed004.W_P_SLOW_POLE_LMI` (assumptions F9).
+    ``slow_pole`` replaces the double pole at −0.001 (``None``: the seed's value, what the designs
+    use; other values only for comparisons).
 
     The cascade of first-order sections has the double pole at −0.001 in a Jordan-like block
     with coupling ≈ 15 ≫ 0.001: so non-normal that no Lyapunov matrix of moderate condition
     exists and the SDP solver fails even on plain stabilisation; the balanced realization of
-    the same transfer function makes (14)/(22) solvable (assumptions F6).
+    the same transfer function is what the analysis uses (assumptions F6).
     """
+    poles = _w_p_poles(slow_pole)
+    W = _cascade(seed004.W_P_ZEROS, poles, seed004.W_P_GAIN)
+    return balanced_realization(W) if balanced else W
+
+
+def _w_p_poles(slow_pole: float | None) -> tuple[float, ...]:
     poles = seed004.W_P_POLES if slow_pole is None else \
         (seed004.W_P_POLES[0],) + (float(slow_pole),) * (len(seed004.W_P_POLES) - 1)
     if not all(math.isfinite(p) and p > 0 for p in poles):
         raise ValueError(f"W_P poles must be positive (stable weight), got {poles}")
-    secs = [_first_order(z, p) for z, p in zip(seed004.W_P_ZEROS, poles)]
+    return poles
+
+
+def _cascade(zeros, poles, gain: float) -> SS:
+    """``gain · Π (s + z_i)/(s + p_i)`` as a cascade of first-order sections."""
+    secs = [_first_order(z, p) for z, p in zip(zeros, poles)]
     W = secs[0]
-    for s in secs[1:]:
-        W = series(W, s)
-    W = SS(W.A, W.B, W.C * seed004.W_P_GAIN, W.D * seed004.W_P_GAIN)
-    return balanced_realization(W) if balanced else W
+    for sec in secs[1:]:
+        W = series(W, sec)
+    return SS(W.A, W.B, W.C * gain, W.D * gain)
+
+
+def split_performance_weight(slow_pole: float | None = None) -> tuple[SS, SS]:
+    """``(W_I, W_R)`` with ``W_P = W_R W_I`` exactly (eq. 23b).
+
+    ``W_I = (s + 5)(s + 15)/(s + 0.001)²`` carries the seed's slow double pole (its near-origin
+    "integrator") with the two zeros of ``W_P`` nearest to it; ``W_R = (s + 50)/(500 (s + 0.2))``
+    is the rest. ``W_I`` is biproper (``D = 1``), stable and minimum phase, so ``K = K̃ W_I``
+    covers every proper controller (``K̃ = K W_I⁻¹``); both in balanced realizations.
+    """
+    slow = _w_p_poles(slow_pole)[1:]
+    zeros = sorted(seed004.W_P_ZEROS)
+    W_I = balanced_realization(_cascade(zeros[:len(slow)], slow, 1.0))
+    W_R = _cascade(zeros[len(slow):], seed004.W_P_POLES[:1], seed004.W_P_GAIN)
+    return W_I, W_R
 
 
 @dataclass(frozen=True)
 class Weights:
-    """Eq. 23: ``W_P`` (dynamic) and the constants ``M_S, W_u, W_T = 10^(λ/20)``."""
+    """Eq. 23: ``W_P`` (dynamic) and the constants ``M_S, W_u, W_T = 10^(λ/20)``.
+
+    ``W_I``, ``W_R``: the factors ``W_P = W_R W_I`` of :func:`split_performance_weight` used by
+    :func:`synthesis_plant` (``None``: no split, the synthesis plant is ``augw``'s).
+    """
 
     W_P: SS
     M_S: float = 10.0 ** (seed004.M_S_DB / 20.0)
     W_u: float = 10.0 ** (seed004.W_U_DB / 20.0)
     W_T: float = 10.0 ** (seed004.W_T_DB / 20.0)
+    W_I: SS | None = None
+    W_R: SS | None = None
 
     @classmethod
     def seed(cls, slow_pole: float | None = None) -> "Weights":
-        """The seed's weights (``slow_pole``: see :func:`performance_weight`)."""
-        return cls(performance_weight(slow_pole=slow_pole))
+        """The seed's weights (``slow_pole``: see :func:`performance_weight`) with the split."""
+        W_I, W_R = split_performance_weight(slow_pole)
+        return cls(performance_weight(slow_pole=slow_pole), W_I=W_I, W_R=W_R)
 
 
 @dataclass(frozen=True)
@@ -232,27 +268,62 @@ def generalized_plant(p: JointParameters | None = None,
     return GeneralizedPlant004(SS(A, np.hstack([Bw, Bu]), C, D), L, R, G, weights, names)
 
 
-def input_weighted_plant(gp: GeneralizedPlant004) -> tuple[SS, list[tuple[list, list]]]:
-    """The synthesis plant of problem (22) with ``W_P`` moved to the input, and its channels.
+@dataclass(frozen=True)
+class SynthesisPlant004:
+    """The plant the LMIs are solved on: ``P̃`` with inputs ``[w, u]``, outputs
+    ``[z_P, z_S, z_u, z_T, ỹ]`` (``augw``'s rows, all driven by the same ``w``), the uncertainty
+    channel ``L``, ``R`` on its states, and the measurement filter ``W_I`` (``None``: ``ỹ = y``).
+    The designed controller is ``K = K̃ W_I`` for ``u = K y``."""
 
-    For a SISO loop ``‖W_P S‖∞ = ‖S W_P‖∞``, so the objective channel can be ``w̃ → e`` with the
-    reference ``r = W_P w̃ + w``; the other channels ``w → (M_S e, W_u u, W_T G u)`` are
-    unchanged. Inputs ``[w̃, w, u]``, outputs ``[e, M_S e, W_u u, W_T G u, y = e]``, states
-    ``[x̃; x_{W_P}]`` as in :attr:`GeneralizedPlant004.P` (so ``L``, ``R`` are the same).
+    P: SS
+    L: np.ndarray
+    R: np.ndarray
+    W_I: SS | None
+    state_names: tuple[str, ...]
 
-    Why: in ``augw``'s realization the states of ``W_P`` (poles at −0.001, Hankel singular
-    values ~10⁷) are unobservable from ``y``; the Lyapunov blocks of (22) then need
-    ``X Y ~ 10¹²`` and the SDP solvers fail. Here they are observable from ``y`` and the
-    problem is well conditioned (assumptions F6). Returns ``(P, channels)`` with
-    ``channels[j] = (input columns, output rows)``; channel 0 is the objective.
+
+def synthesis_plant(gp: GeneralizedPlant004) -> SynthesisPlant004:
+    """``P̃``: ``augw``'s channels with ``z_P = W_R v``, ``ỹ = v = W_I e`` (``e = w − q_m``).
+
+    States ``[x̃; x_{W_I}; x_{W_R}]``: ``W_I``'s states are shared by the weight and the
+    measurement, so ``F_l(P̃, K̃) = F_l(P, K̃ W_I)`` with a closed loop of ``n_x + n_K̃`` states.
+    Why: in ``augw``'s ``P`` the states of ``W_P`` are driven by ``y`` alone, the filter half of
+    the LMI then wants ``X`` unbounded along them and with the seed's pole at −0.001 (Hankel
+    singular values ~10⁷) no SDP solver here returns a certificate; in ``P̃`` the slow states are
+    read through ``W_I``'s fast zeros (−5, −15) and the LMIs solve in about a second. Every
+    ``K̃`` of ``P̃`` gives ``K = K̃ W_I`` feasible for (14)/(22) on ``P`` (the two copies of ``W_I``
+    differ by an uncontrollable stable mode), so this is the seed's relaxation restricted, not a
+    different problem (assumptions F9).
     """
-    G, W, wt = gp.G, gp.weights.W_P, gp.weights
-    ng, nwp = G.nx, W.nx
-    A = np.block([[G.A, np.zeros((ng, nwp))], [np.zeros((nwp, ng)), W.A]])
-    B = np.block([[np.zeros((ng, 2)), G.B], [W.B, np.zeros((nwp, 2))]])
-    e_C = np.hstack([-G.C, W.C])
-    e_D = np.array([[W.D[0, 0], 1.0, 0.0]])
-    C = np.vstack([e_C, wt.M_S * e_C, np.zeros((1, ng + nwp)),
-                   wt.W_T * np.hstack([G.C, np.zeros((1, nwp))]), e_C])
-    D = np.vstack([e_D, wt.M_S * e_D, [[0.0, 0.0, wt.W_u]], [[0.0, 0.0, 0.0]], e_D])
-    return SS(A, B, C, D), [([0], [0]), ([1], [1]), ([1], [2]), ([1], [3])]
+    wt = gp.weights
+    if wt.W_I is None:
+        return SynthesisPlant004(gp.P, gp.L, gp.R, None, gp.state_names)
+    G, WI, WR = gp.G, wt.W_I, wt.W_R
+    ng, ni, nr = G.nx, WI.nx, WR.nx
+    n = ng + ni + nr
+    Cg = np.hstack([G.C, np.zeros((1, ni + nr))])
+    # v = W_I e = C_I x_I + D_I (w − C_G x_G)
+    v_C = np.hstack([-WI.D @ G.C, WI.C, np.zeros((1, nr))])
+    v_D = np.hstack([WI.D, np.zeros((1, 1))])
+    A = np.zeros((n, n))
+    A[:ng, :ng] = G.A
+    A[ng:ng + ni, :ng] = -WI.B @ G.C
+    A[ng:ng + ni, ng:ng + ni] = WI.A
+    A[ng + ni:] = WR.B @ v_C
+    A[ng + ni:, ng + ni:] += WR.A
+    B = np.zeros((n, 2))
+    B[:ng, 1:] = G.B
+    B[ng:ng + ni, :1] = WI.B
+    B[ng + ni:] = WR.B @ v_D
+    z_P_C = WR.D @ v_C + np.hstack([np.zeros((1, ng + ni)), WR.C])
+    C = np.vstack([z_P_C,                                   # z_P = W_R v
+                   -wt.M_S * Cg,                            # z_S = M_S (w − G u)
+                   np.zeros((1, n)),                        # z_u = W_u u
+                   wt.W_T * Cg,                             # z_T = W_T G u
+                   v_C])                                    # ỹ = v
+    D = np.vstack([WR.D @ v_D, [[wt.M_S, 0.0]], [[0.0, wt.W_u]], [[0.0, 0.0]], v_D])
+    L = np.vstack([gp.L[:ng], np.zeros((ni + nr, 1))])
+    R = np.hstack([gp.R[:, :ng], np.zeros((1, ni + nr))])
+    names = gp.state_names[:ng] + tuple(f"x_WI{i + 1}" for i in range(ni)) \
+        + tuple(f"x_WR{i + 1}" for i in range(nr))
+    return SynthesisPlant004(SS(A, B, C, D), L, R, WI, names)
