@@ -10,7 +10,7 @@ Examples
 ``design --seed 001 --json out/design_001.json``
     seed 001's four Chen–Lee–Feng cases and Johansson's reference (γ, R, Q, R1, T0, K, residual).
 ``design --seed 004 --json out/design004.json --figures docs/figures``
-    seed 004's LMI controllers K and K̂ (docs/seed004.md).
+    seed 004's LMI controllers K and K̂ of problems (14) and (22) (docs/seed004.md).
 """
 from __future__ import annotations
 
@@ -20,9 +20,8 @@ import shlex
 import sys
 import time
 
-from .. import seed004
 from ..atomic import atomic_write_text
-from ..contract import SEED000, SEED001, SEED004
+from ..contract import LMI_HINF, SEED000, SEED001, SEED004
 from ..synthesis.bounded import SynthesisTimeout, WorkerError
 from ..synthesis.design_file import DesignFileError, design_to_dict, write_design_file
 from ..synthesis.hinf import IllPosedPlantError
@@ -36,10 +35,12 @@ from ..synthesis.robotic_hinf import (
     design_file_content,
     seed001_designs,
 )
-from ..synthesis.seed004.analysis import design_seed004
+from ..synthesis.norms import NormError
+from ..synthesis.reduction import ReductionError
+from ..synthesis.seed004.analysis import design_problem_22, design_seed004
 from ..synthesis.seed004.design_file import seed004_design_to_dict, write_seed004_design
 from ..synthesis.seed004.figures import make_seed004_figures
-from ..synthesis.seed004.lmi import LmiInfeasibleError
+from ..synthesis.seed004.lmi import LmiInfeasibleError, LmiRecoveryError
 
 __all__ = ["main", "build_parser"]
 
@@ -145,16 +146,20 @@ def _seed001(path: str, log) -> int:
 
 
 def _seed004(args, log) -> int:
-    """``design --seed 004``: K and K̂ of problem (14), the design file and the figures."""
+    """``design --seed 004``: K and K̂ of problems (14) and (22), the design file and the figures."""
+    if not (args.dt > 0 and args.dt < 1.0):
+        print(f"design: error: --dt must be a period in (0, 1) s, got {args.dt}", file=sys.stderr)
+        return 2
     try:
-        designs = design_seed004(seed004.W_P_SLOW_POLE_LMI, log=log)
-        data = seed004_design_to_dict(designs, args.dt, seed004.W_P_SLOW_POLE_LMI)
+        designs = design_seed004(log=log)
+        problem_22 = design_problem_22(designs[LMI_HINF].gp, log=log)
+        data = seed004_design_to_dict(designs, args.dt, None, problem_22)
         write_seed004_design(args.json, data)
         log(f"wrote {args.json}")
         if args.figures:
-            paths = make_seed004_figures(designs, args.figures)
+            paths = make_seed004_figures(designs, args.figures, problem_22[1])
             log(f"wrote {len(paths)} figures to {args.figures}")
-    except (LmiInfeasibleError, OSError) as exc:
+    except (LmiInfeasibleError, LmiRecoveryError, NormError, ReductionError, OSError) as exc:
         print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
     return 0
