@@ -22,6 +22,7 @@ Parameters of the nodes come from the shipped ``config/*.yaml`` (``--config DIR`
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 from pathlib import Path
@@ -33,6 +34,7 @@ from ..harness.config import DEFAULT_RIG, RIGS, rig_plant_parameters
 from ..harness.seed001 import run_seed001
 from ..harness.seed004 import run_seed004
 from ..harness.study import MARKER, StudyOptions, prepare_output, run_study
+from ..synthesis.design_file import DesignFileError
 
 __all__ = ["build_parser", "main"]
 
@@ -151,35 +153,52 @@ def _wrote(out: Path, results: dict) -> None:
 
 def _seed001(args: argparse.Namespace, out: Path, jobs: int) -> int:
     results = _run_seed(run_seed001, args, out, jobs)
-    print("| case | model | gamma | R | rms error (rad) | max error (rad) | steady rms (rad) | peak torque (N·m) |"
-          " E_tau (N·m·s) |")
+    print("| case | model | gamma | R | rms error 0–10 s (rad) | rms error 5–10 s (rad) | max error (rad) |"
+          " peak torque (N·m) | E_tau (N·m·s) |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in results["runs"]:
-        steady = "–" if r["steady_rms_error_rad"] is None else f"{r['steady_rms_error_rad']:.4f}"
+        steady = "–" if r["rms_error_steady_rad"] is None else f"{r['rms_error_steady_rad']:.4f}"
         gamma = "∞" if r["gamma"] is None else f"{r['gamma']:.3g}"
         R = np.asarray(r["R"])
         weight = f"{R[0, 0]:g} I" if np.array_equal(R, R[0, 0] * np.eye(len(R))) else "(ω_z M_0(0))⁻¹"
-        print(f"| {r['case']} | {r['model']} | {gamma} | {weight} | {r['rms_error_rad']:.4f} | "
-              f"{r['max_abs_error_rad']:.3f} | {steady} | {r['peak_torque']:.1f} | {r['E_tau']:.1f} |")
+        print(f"| {r['case']} | {r['model']} | {gamma} | {weight} | {r['rms_error_rad']:.4f} | {steady} | "
+              f"{r['max_abs_error_rad']:.3f} | {r['peak_torque']:.1f} | {r['E_tau']:.1f} |")
     _wrote(out, results)
     return 0
 
 
+def _ssv_cell(ssv: dict, key: str) -> str:
+    return f"{ssv[key]['peak']:.3f}"
+
+
 def _seed004(args: argparse.Namespace, out: Path, jobs: int) -> int:
-    results = _run_seed(run_seed004, args, out, jobs)
-    print("| controller | order (full / exported) | gamma (full / exported) | mu_RS peak | mu_NP peak | mu_RP peak "
-          "| 1/K(1) (rad per N·m) | solve (s) |")
-    print("|---|---|---|---|---|---|---|---|")
-    for method, d in results["design"]["methods"].items():
-        peaks = {k: f"{d['ssv'][k]['peak']:.3f} / {d['exported']['ssv'][k]['peak']:.3f}" for k in ("RS", "NP", "RP")}
-        print(f"| {method} | {d['order']} / {d['exported']['order']} | {d['gamma']:.4f} / {d['exported']['gamma']:.4f} "
-              f"| {peaks['RS']} | {peaks['NP']} | {peaks['RP']} | {d['stationary_q_m_per_N_m']:.3f} "
-              f"| {d['solve_seconds']:.2f} |")
+    try:
+        results = _run_seed(functools.partial(run_seed004, design_file=args.design_file), args, out, jobs)
+    except DesignFileError as error:
+        raise SystemExit(f"study: {error}") from None
+    design = results["design"]
+    rows = [("(14)", m, d) for m, d in design["methods"].items()]
+    rows += [("(22)", a["method"], a["design"]) for a in design["problem_22"] if a["solved"]]
+    print("| problem | controller | order (full / exported) | gamma (full / exported) | ||W_P S|| | mu_RS complex "
+          "(full / exported) | mu_RS real (full / exported) | mu_NP | mu_RP complex / real | 1/K(1) (rad per N·m) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for problem, method, d in rows:
+        s, x = d["ssv"], d["exported"]["ssv"]
+        print(f"| {problem} | {method} | {d['order']} / {d['exported']['order']} | {d['gamma']:.4f} / "
+              f"{d['exported']['gamma']:.4f} | {d['channels']['W_P S']:.4f} | {s['rs_peak']:.3f} / {x['rs_peak']:.3f} "
+              f"| {s['rs_real_peak']:.3f} / {x['rs_real_peak']:.3f} | {_ssv_cell(s, 'NP')} | {_ssv_cell(s, 'RP')} / "
+              f"{_ssv_cell(s, 'RP_real')} | {d['stationary_q_m_per_N_m']:.4f} |")
+    for attempt in design["problem_22"]:
+        if not attempt["solved"]:
+            print(f"| (22) | {attempt['method']} | not solved: {attempt['error']} |")
     print()
-    print("| controller | max abs q_a (rad) | peak u (N·m) | beyond Psi before / after 25 s | mean q_m last 5 s (rad) |")
-    print("|---|---|---|---|---|")
-    for r in results["runs"]:
-        print(f"| {r['method']} | {r['max_abs_arm_rad']:.3f} | {r['peak_torque']:.2f} | "
+    runs = [("(14)", r) for r in results["runs"]]
+    runs += [("(22)", a["run"]) for a in design["problem_22"] if a.get("run")]
+    print("| problem | controller | max abs q_a (rad) | peak u (N·m) | beyond Psi before / after 25 s "
+          "| mean q_m 45–50 s (rad) |")
+    print("|---|---|---|---|---|---|")
+    for problem, r in runs:
+        print(f"| {problem} | {r['method']} | {r['max_abs_arm_rad']:.3f} | {r['peak_torque']:.2f} | "
               f"{100 * r['high_stiffness_share_before']:.1f} % / {100 * r['high_stiffness_share_after']:.1f} % | "
               f"{r['mean_motor_rad']:.4f} |")
     _wrote(out, results)
