@@ -131,9 +131,11 @@ def run_case(run: Seed001Run, domain: int | None = None) -> dict[str, Any]:
     whole = score_tracking(data)
     final_error = np.degrees(data.reference[-1] - data.position[-1])
     steady = score_tracking(data, start_s=seed001.STEADY_WINDOW[0]) if run.model == CHEN2LINK else None
+    steady_rms = None if steady is None else steady.rms_error_rad
     return {"case": run.case, "model": run.model, "gamma": None if math.isinf(run.gamma) else run.gamma,
             "R": run.R, "bag": run.bag, **{k: v for k, v in whole.record().items() if k != "T_f"},
-            "T_f": whole.T_f, "steady_rms_error_rad": None if steady is None else steady.rms_error_rad,
+            "T_f": whole.T_f, "rms_error_steady_rad": steady_rms,
+            "steady_rms_error_rad": steady_rms,  # the earlier name of rms_error_steady_rad, kept for readers
             "final_error_deg": [round(float(x), 4) for x in final_error],
             "steps": outcome.steps, "wall_time_s": round(time.perf_counter() - t0, 3)}
 
@@ -153,7 +155,9 @@ def run_seed001(out: Path, *, jobs: int = 1, config: Path | None = None, figures
         with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
             records = list(pool.map(run_case, runs))
     for record in records:
-        log(f"{record['case']:<10s} rms error {record['rms_error_rad']:.4f} rad, max {record['max_abs_error_rad']:.3f} "
+        steady = "–" if record["rms_error_steady_rad"] is None else f"{record['rms_error_steady_rad']:.4f}"
+        log(f"{record['case']:<10s} rms error {record['rms_error_rad']:.4f} rad (steady {seed001.STEADY_WINDOW[0]:g}–"
+            f"{seed001.STEADY_WINDOW[1]:g} s: {steady}), max {record['max_abs_error_rad']:.3f} "
             f"rad, peak torque {record['peak_torque']:.1f} N·m, E_tau {record['E_tau']:.1f} N·m·s "
             f"({record['wall_time_s']:.1f} s wall)")
     written = []
