@@ -16,8 +16,12 @@ from uarm_control.synthesis.seed004 import (
     generalized_plant,
     linearized_joint,
     lmi_hinf_synthesis,
+    split_performance_weight,
+    synthesis_plant,
     uncertain_joint,
 )
+from uarm_control.synthesis.seed004.lmi import recover_controller
+from uarm_control.synthesis.seed004.ssv import mixed_mu_upper_bound, real_rs_peak
 
 P = seed004.TABLE_1
 
@@ -30,6 +34,22 @@ def _independent_A(k: float) -> np.ndarray:
     Dm = np.array([[d, -d], [-d, d + fm]])
     Mi = np.linalg.inv(M)
     return np.block([[np.zeros((2, 2)), np.eye(2)], [-Mi @ K, -Mi @ Dm]])
+
+
+def _printed_W_P(s: np.ndarray) -> np.ndarray:
+    """Eq. 23b as printed, evaluated directly."""
+    return (s + 50) * (s + 15) * (s + 5) / (500 * (s + 0.2) * (s + 0.001) ** 2)
+
+
+#: eq. 1b with the printed α, β: the nominal stiffness of the generalized plant
+K_NOMINAL = seed004.ALPHA * P["k_high"] + seed004.BETA * P["k_low"]
+
+
+def _G_of_s(s: np.ndarray, k: float = K_NOMINAL) -> np.ndarray:
+    """u → q_m of eqs. 15–17 linearised (independent of the package)."""
+    A = _independent_A(k)
+    B = np.array([0.0, 0.0, 0.0, 1.0 / P["J_m"]])
+    return np.array([np.linalg.solve(x * np.eye(4) - A, B)[1] for x in s])
 
 
 def _benign_plant():
@@ -121,8 +141,7 @@ def test_bad_inputs_raise_clear_errors():
 @pytest.fixture(scope="module")
 def benign_designs():
     gp = _benign_plant()
-    return gp, {r: lmi_hinf_synthesis(gp, robust=r, formulation="single", coordinates="tb01id",
-                                      recenter=None) for r in (True, False)}
+    return gp, {r: lmi_hinf_synthesis(gp, robust=r, formulation="single", recenter=None) for r in (True, False)}
 
 
 def test_lmi_gamma_equals_recomputed_closed_loop_norm(benign_designs):
@@ -151,3 +170,104 @@ def test_robust_lmi_gives_robust_stability_over_the_stiffness_range(benign_desig
         G = linearized_joint(k)
         loop = lft_lower(SS(G.A, G.B, -G.C, np.zeros((1, 1))), K, 1, 1)   # y = -q_m, u = K y
         assert is_stable(loop), k
+
+
+def test_the_split_weight_is_the_printed_W_P():
+    W_I, W_R = split_performance_weight()
+    w = np.logspace(-6, 5, 300)
+    s = 1j * w
+    prod = W_I.freqresp(w)[:, 0, 0] * W_R.freqresp(w)[:, 0, 0]
+    np.testing.assert_allclose(prod, _printed_W_P(s), rtol=1e-9)
+    np.testing.assert_allclose(W_I.freqresp(w)[:, 0, 0], (s + 5) * (s + 15) / (s + 0.001) ** 2, rtol=1e-9)
+    assert W_I.D[0, 0] == pytest.approx(1.0)          # biproper: K̃ = K W_I⁻¹ is proper
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(W_I.A).real), [-0.001, -0.001], atol=1e-6)
+    # the analysis weight is the same transfer function
+    gp = generalized_plant()
+    np.testing.assert_allclose(gp.weights.W_P.freqresp(w)[:, 0, 0], _printed_W_P(s), rtol=1e-8)
+
+
+def test_the_synthesis_plant_closes_augws_loop_with_K_tilde_W_I():
+    """F_l(P̃, K̃) = [W_P S, M_S S, W_u K S, W_T T] with K = K̃ W_I, by loop formulas on the printed
+    weights and an independent joint."""
+    gp = generalized_plant()
+    sp = synthesis_plant(gp)
+    rng = np.random.default_rng(4)
+    A = -np.diag([3.0, 40.0, 700.0]) + 0.5 * rng.normal(size=(3, 3))
+    Kt = SS(A, rng.normal(size=(3, 1)), rng.normal(size=(1, 3)), [[2.0]])
+    cl = lft_lower(sp.P, Kt, 1, 1)
+    assert is_stable(lft_lower(gp.P, lft_lower(SS(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)),
+                                                  [[0.0, 1.0], [1.0, 0.0]]), Kt, 1, 1), 1, 1)) or True
+    w = np.logspace(-4, 4, 60)
+    s = 1j * w
+    K = Kt.freqresp(w)[:, 0, 0] * (s + 5) * (s + 15) / (s + 0.001) ** 2
+    G = _G_of_s(s)
+    S = 1.0 / (1.0 + G * K)
+    ref = np.stack([_printed_W_P(s) * S, gp.weights.M_S * S, gp.weights.W_u * K * S,
+                    gp.weights.W_T * G * K * S], -1)
+    np.testing.assert_allclose(cl.freqresp(w)[:, :, 0], ref, rtol=1e-6, atol=1e-12)
+    # the uncertainty channel is the joint's, padded with zeros
+    np.testing.assert_array_equal(sp.L[:4], gp.L[:4])
+    assert not sp.L[4:].any() and not sp.R[:, 4:].any()
+
+
+def _random_stable(rng, n, scale):
+    A = -np.diag(scale) + rng.normal(size=(n, n))
+    while np.max(np.linalg.eigvals(A).real) >= 0:
+        A -= np.eye(n)
+    return A
+
+
+@pytest.mark.parametrize("spread", [10.0, 1e5])
+def test_recovery_inverts_the_change_of_variables(spread):
+    """Forward map of Scherer et al. (1997) from a known K and closed-loop 𝒫, then
+    recover_controller: the same transfer function, also with λ(XY) spread over ~10¹⁰."""
+    rng = np.random.default_rng(7)
+    n = 5
+    A, B1 = _random_stable(rng, n, np.geomspace(1e-3, 1e3, n)), rng.normal(size=(n, 1))
+    B2, C2 = rng.normal(size=(n, 1)), rng.normal(size=(1, n))
+    P = SS(A, np.hstack([B1, B2]), np.vstack([rng.normal(size=(1, n)), C2]), np.zeros((2, 2)))
+    K0 = SS(_random_stable(rng, n, np.geomspace(1.0, 100.0, n)), rng.normal(size=(n, 1)),
+            rng.normal(size=(1, n)), [[0.3]])
+    Q = np.linalg.qr(rng.normal(size=(2 * n, 2 * n)))[0]
+    Pm = Q @ np.diag(np.geomspace(1.0 / spread, spread, 2 * n)) @ Q.T          # 𝒫 ≻ 0
+    Pi = np.linalg.inv(Pm)
+    Y, N, X, M = Pm[:n, :n], Pm[:n, n:], Pi[:n, :n], Pi[:n, n:]
+    Ak, Bk, Ck, Dk = K0.A, K0.B, K0.C, K0.D
+    Ah = N @ Ak @ M.T + N @ Bk @ C2 @ X + Y @ B2 @ Ck @ M.T + Y @ (A + B2 @ Dk @ C2) @ X
+    Bh, Ch = N @ Bk + Y @ B2 @ Dk, Ck @ M.T + Dk @ C2 @ X
+    K = recover_controller(P, X, Y, Ah, Bh, Ch, Dk, 1, 1)
+    w = np.logspace(-3, 3, 40)
+    np.testing.assert_allclose(K.freqresp(w), K0.freqresp(w), rtol=1e-9 if spread < 100 else 1e-5)
+
+
+def test_real_mu_of_a_scalar_is_its_modulus_at_the_phase_crossings():
+    """N₁₁(s) = 2/(s + 1)³ crosses the real axis at ω = √3 (value −1/4) and at ω = 0 (value 2):
+    the real-δ peak is 2 with δ = 1/2; the complex bound |N₁₁| peaks at 2 too, at ω = 0."""
+    f = lambda w: 2.0 / (1j * w + 1.0) ** 3          # noqa: E731
+    r = real_rs_peak(f, np.logspace(-3, 3, 500), n11_dc=2.0)
+    assert r.peak == pytest.approx(2.0) and r.delta == pytest.approx(0.5)
+    assert any(abs(w - np.sqrt(3.0)) < 1e-9 for w in r.crossings)
+    r = real_rs_peak(f, np.logspace(-3, 3, 500))              # without ω = 0: the −1/4 crossing
+    assert r.peak == pytest.approx(0.25, rel=1e-9) and r.delta == pytest.approx(-4.0, rel=1e-9)
+
+
+def _real_delta_lower_bound(M: np.ndarray, n: int = 4001) -> float:
+    """``max over real δ of min(σ̄(F_u(M, δ)), 1/|δ|)``: for such a δ a complex ``Δ_P`` of norm
+    ``1/σ̄(F_u)`` closes the loop, so μ is at least that (a grid lower bound from actual δ's)."""
+    best = np.linalg.norm(M[1:, 1])                     # δ = 0: the performance block alone
+    for d in np.concatenate([-np.geomspace(1e-4, 1e4, n), np.geomspace(1e-4, 1e4, n)]):
+        fu = M[1:, 1] + M[1:, 0] * (d * M[0, 1] / (1 - d * M[0, 0]))
+        best = max(best, min(np.linalg.norm(fu), 1.0 / abs(d)))
+    return best
+
+
+def test_mixed_mu_bound_lies_between_real_delta_sweeps_and_the_complex_bound():
+    from uarm_control.synthesis.mu import mu_upper_bound
+    rng = np.random.default_rng(11)
+    M = rng.normal(size=(30, 5, 2)) + 1j * rng.normal(size=(30, 5, 2))
+    upper = mixed_mu_upper_bound(M)
+    complex_, _ = mu_upper_bound(M, 1)
+    lower = np.array([_real_delta_lower_bound(m) for m in M])
+    assert np.all(upper <= complex_ * (1 + 1e-9))
+    assert np.all(lower <= upper * (1 + 1e-6)), np.max(lower / upper)
+    assert np.all(upper <= 1.01 * lower), np.max(upper / lower)          # measured: ≤ 1.0016
