@@ -24,7 +24,8 @@ def results(tmp_path_factory):
 
 def test_every_run_is_recorded_with_the_contracts_record(results):
     out, data = results
-    keys = {"case", "model", "gamma", "R", "bag", "rms_error_rad", "max_abs_error_rad", "peak_torque", "E_tau"}
+    keys = {"case", "model", "gamma", "R", "bag", "rms_error_rad", "max_abs_error_rad", "peak_torque", "E_tau",
+            "rms_error_steady_rad"}
     assert [r["case"] for r in data["runs"]] == CASES + [seed001.JOHANSSON_REFERENCE_CASE, UARM_CASE]
     for record in data["runs"]:
         assert keys <= set(record) and (out / "bags" / record["case"] / "metadata.yaml").exists()
@@ -46,13 +47,22 @@ def test_the_scores_are_those_of_the_bags(results):
         assert record["peak_torque"] == pytest.approx(np.abs(run.effort[1:]).max(), rel=1e-12)
         assert record["E_tau"] == pytest.approx(np.sum(np.abs(run.effort[1:]).sum(1) * dt), rel=1e-12)
         assert record["T_f"] == pytest.approx(10.0 if record["model"] == "chen2link" else 5.0)
+        if record["model"] == "chen2link":          # the steady window, 5–10 s: samples from 5 s on
+            t = (run.stamps_ns - run.stamps_ns[0]) * 1e-9
+            k = np.nonzero(t >= seed001.STEADY_WINDOW[0] - 1e-9)[0]
+            es, ws = (run.reference - run.position)[k], (np.diff(run.stamps_ns) * 1e-9)[k - 1]
+            steady = np.sqrt(np.sum((es ** 2).sum(1) * ws) / (n * ws.sum()))
+            assert record["rms_error_steady_rad"] == pytest.approx(steady, rel=1e-12)
+            assert record["steady_rms_error_rad"] == record["rms_error_steady_rad"]   # the earlier name
+        else:
+            assert record["rms_error_steady_rad"] is None
 
 
 def test_a_smaller_gamma_gives_a_smaller_error_as_the_seed_claims(results):
     _, data = results
     by_case = {r["case"]: r for r in data["runs"]}
     rms = [by_case[c]["rms_error_rad"] for c in CASES]
-    steady = [by_case[c]["steady_rms_error_rad"] for c in CASES]
+    steady = [by_case[c]["rms_error_steady_rad"] for c in CASES]
     assert rms == sorted(rms, reverse=True) and steady == sorted(steady, reverse=True), (rms, steady)
     torque = [by_case[c]["peak_torque"] for c in CASES]
     assert torque == sorted(torque)  # … at a higher torque

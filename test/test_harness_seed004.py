@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 import scipy.linalg as sla
+import scipy.signal as signal
 from _seed004_common import seed004_design
 
 from uarm_control import seed004
@@ -112,17 +113,15 @@ def _linear_window_mean(controller: dict, dt: float = 1e-3) -> float:
     Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(controller[x], float)) for x in "ABCD")
     B = np.array([[0, 0], [0, 0], [1 / P["J_a"], 0], [0, 1 / P["J_m"]]])        # [w_a, u]
     E = sla.expm(np.block([[_independent_A(P["k_high"]), B], [np.zeros((2, 6))]]) * dt)
-    Ad, Bd = E[:4, :4], E[:4, 4:]
-    x, xk, total, count = np.zeros(4), np.zeros(Ak.shape[0]), 0.0, 0
-    for i in range(round(seed004.FIG7_DURATION / dt) + 1):
-        t = i * dt
-        if STATIONARY_WINDOW_S[0] <= t < STATIONARY_WINDOW_S[1]:
-            total, count = total + x[1], count + 1
-        y = -x[1]
-        u = float((Ck @ xk + Dk[:, 0] * y)[0])
-        xk = Ak @ xk + Bk[:, 0] * y
-        x = Ad @ x + Bd @ np.array([steps_and_chirps(t), u])
-    return total / count
+    Ad, Bw, Bu = E[:4, :4], E[:4, 4:5], E[:4, 5:6]
+    Cm = np.array([[0.0, 1.0, 0.0, 0.0]])                     # y = −q_m, u = C_K x_K + D_K y
+    Acl = np.block([[Ad - Bu @ Dk @ Cm, Bu @ Ck], [-Bk @ Cm, Ak]])
+    Bcl = np.vstack([Bw, np.zeros((Ak.shape[0], 1))])
+    t = np.arange(round(seed004.FIG7_DURATION / dt) + 1) * dt
+    d = np.array([steps_and_chirps(x) for x in t])
+    _, q_m, _ = signal.dlsim((Acl, Bcl, np.hstack([Cm, np.zeros((1, Ak.shape[0]))]), [[0.0]], dt), d)
+    window = (t >= STATIONARY_WINDOW_S[0]) & (t < STATIONARY_WINDOW_S[1])
+    return float(np.mean(q_m[window, 0]))
 
 
 def test_the_stationary_motor_error(results, study_dir):

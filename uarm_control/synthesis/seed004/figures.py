@@ -15,7 +15,7 @@ from ... import seed004
 from ...atomic import save_figure
 from ...contract import LMI_HINF, LMI_HINF_NOMINAL
 from ..discretize import c2d_zoh
-from .analysis import Seed004Design, closed_loop_response, default_omega, mu_curves, regulation_loop
+from .analysis import Seed004Design, closed_loop_response, default_omega, mu_curves, regulation_loop, uncertainty_loop
 from .design_file import exported_controller
 
 __all__ = ["make_seed004_figures"]
@@ -60,6 +60,11 @@ def _mu(designs, w, which) -> Figure:
                     v = np.abs(closed_loop_response(d.gp, d.K, np.asarray(crossings))[:, 0, 0])
                     ax.semilogx(crossings, _db(v), "o", color=line.get_color(), ms=5, mfc="none",
                                 label=f"RS (δ real, at the phase crossings), {_label(d)}")
+                if 0.0 in d.peaks["RS_real"]["crossings"]:    # N₁₁(0) = −k̄/k for every K: drawn at the left edge
+                    N = uncertainty_loop(d.gp, d.K)
+                    dc = abs(float((N.D - N.C @ np.linalg.solve(N.A, N.B))[0, 0]))
+                    ax.semilogx([w[0]], _db(np.array([dc])), "<", color=line.get_color(), ms=6,
+                                label=f"RS (δ real) at ω = 0, {_label(d)}")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set(xlabel="ω (rad/s)", ylabel="μ (dB)")
     ax.grid(True, which="both", alpha=0.3)
