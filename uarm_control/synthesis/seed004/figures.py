@@ -58,7 +58,7 @@ def _mu(designs, w, which) -> Figure:
                 crossings = [x for x in d.peaks["RS_real"]["crossings"] if x > 0]
                 if crossings:
                     v = np.abs(closed_loop_response(d.gp, d.K, np.asarray(crossings))[:, 0, 0])
-                    ax.semilogx(crossings, _db(v), "o", color=line.get_color(), ms=5, mfc="none",
+                    ax.semilogx(crossings, _db(v), "o", color=line.get_color(), ms=5, mfc=(1.0, 1.0, 1.0, 0.0),
                                 label=f"RS (δ real, at the phase crossings), {_label(d)}")
                 if 0.0 in d.peaks["RS_real"]["crossings"]:    # N₁₁(0) = −k̄/k for every K: drawn at the left edge
                     N = uncertainty_loop(d.gp, d.K)
