@@ -271,3 +271,11 @@ def test_mixed_mu_bound_lies_between_real_delta_sweeps_and_the_complex_bound():
     assert np.all(upper <= complex_ * (1 + 1e-9))
     assert np.all(lower <= upper * (1 + 1e-6)), np.max(lower / upper)
     assert np.all(upper <= 1.01 * lower), np.max(upper / lower)          # measured: ≤ 1.0016
+
+
+def test_design_seed_004_rejects_a_bad_period_with_one_line(tmp_path, capsys):
+    from uarm_control.cli.design import main
+    assert main(["--seed", "004", "--json", str(tmp_path / "d.json"), "--dt", "-1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("design: error:") and "--dt" in err and "\n" not in err
+    assert not (tmp_path / "d.json").exists()
