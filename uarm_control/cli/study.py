@@ -13,9 +13,11 @@ UArm II in configuration AAA, through the nodes in lockstep → ``OUT/design.jso
 ``OUT/bags/<case>``, ``OUT/results.json`` (one record per run), ``OUT/figures`` (Figs. 2–9).
 
 ``--seed 004``: seed 004's LMI controllers K (with the robust-stability constraint) and K̂
-(without) of the flexible joint with their SSV analysis, and each on the nonlinear joint through
-the nodes in lockstep under Fig. 7(a)'s disturbance → ``OUT/design.json``, ``OUT/bags/<method>``,
-``OUT/results.json`` (γ, RS / NP / RP peaks, one record per run), ``OUT/figures`` (Figs. 3–7).
+(without) of problems (14) and (22) with their SSV analysis (δ complex and real), and each on the
+nonlinear joint under Fig. 7(a)'s disturbance ((14)'s through the nodes in lockstep, (22)'s
+ROS-free) → ``OUT/design.json``, ``OUT/design_22.json``, ``OUT/bags/<method>``, ``OUT/results.json``
+(γ, RS / NP / RP peaks, one record per run), ``OUT/figures`` (Figs. 3–7); ``--design-file`` reuses a
+``design --seed 004`` file.
 
 Parameters of the nodes come from the shipped ``config/*.yaml`` (``--config DIR`` for others).
 """
@@ -35,6 +37,7 @@ from ..harness.seed001 import run_seed001
 from ..harness.seed004 import run_seed004
 from ..harness.study import MARKER, StudyOptions, prepare_output, run_study
 from ..synthesis.design_file import DesignFileError
+from ..synthesis.seed004.lmi import LmiInfeasibleError, LmiRecoveryError
 
 __all__ = ["build_parser", "main"]
 
@@ -174,8 +177,8 @@ def _ssv_cell(ssv: dict, key: str) -> str:
 def _seed004(args: argparse.Namespace, out: Path, jobs: int) -> int:
     try:
         results = _run_seed(functools.partial(run_seed004, design_file=args.design_file), args, out, jobs)
-    except DesignFileError as error:
-        raise SystemExit(f"study: {error}") from None
+    except (DesignFileError, LmiInfeasibleError, LmiRecoveryError) as error:
+        raise SystemExit(f"study: error: {type(error).__name__}: {error}") from None
     design = results["design"]
     rows = [("(14)", m, d) for m, d in design["methods"].items()]
     rows += [("(22)", a["method"], a["design"]) for a in design["problem_22"] if a["solved"]]
