@@ -21,7 +21,7 @@ import sys
 import time
 
 from ..atomic import atomic_write_text, check_writable
-from ..contract import LMI_HINF, SEED000, SEED001, SEED004
+from ..contract import LMI_HINF, RATE_RANGE_HZ, SEED000, SEED001, SEED004
 from ..synthesis.bounded import SynthesisTimeout, WorkerError
 from ..synthesis.design_file import DesignFileError, design_to_dict, write_design_file
 from ..synthesis.hinf import IllPosedPlantError
@@ -158,8 +158,10 @@ def _seed001(path: str, log) -> int:
 
 def _seed004(args, log) -> int:
     """``design --seed 004``: K and K̂ of problems (14) and (22), the design file and the figures."""
-    if not (args.dt > 0 and args.dt < 1.0):
-        print(f"design: error: --dt must be a period in (0, 1) s, got {args.dt}", file=sys.stderr)
+    shortest, longest = 1.0 / RATE_RANGE_HZ[1], 1.0 / RATE_RANGE_HZ[0]
+    if not shortest <= args.dt <= longest:  # the nodes' rates (1-10 000 Hz)
+        print(f"design: error: --dt must be a period within {shortest:g}..{longest:g} s, got {args.dt}",
+              file=sys.stderr)
         return 2
     try:
         designs = design_seed004(log=log)
