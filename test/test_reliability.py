@@ -608,19 +608,20 @@ def test_a_strict_lockstep_plant_ignores_unstamped_answers_and_counts_them(harne
     assert int(values["unstamped answers ignored (strict_lockstep)"]) >= 20
 
 
-def test_a_realtime_plant_warns_on_diagnostics_when_it_misses_more_than_5_percent_of_its_periods(harness):
-    plant = harness.add(PlantNode(context=harness.context, parameter_overrides=overrides(
-        {**EXPERIMENT_PLANT, "mode": "realtime"})))
-    harness.spin_for(0.5)
-    plant.diagnostics()  # the window starts here
-    with plant.lock:  # 6 % of the periods since the last report missed
-        plant.realtime_stats.missed_periods += round(0.06 * (plant.realtime_stats.ticks + 1000))
-    status = plant.diagnostics()
-    assert status.level == DiagnosticStatus.WARN and status.message.startswith("missed "), status.message
-    harness.spin_for(0.5)
-    status = plant.diagnostics()  # a quiet half second since: no warning
-    missed = {kv.key: kv.value for kv in status.values}["overruns (missed periods)"]
-    assert status.level == DiagnosticStatus.OK or "missed" not in status.message, (status.message, missed)
+def test_the_plant_warns_on_diagnostics_when_it_missed_more_than_5_percent_of_the_periods_since_its_last_report(
+        harness):
+    """The realtime loop's counters driven by hand (a lockstep plant: no stepping thread moves them)."""
+    plant = harness.add(PlantNode(context=harness.context, parameter_overrides=overrides(EXPERIMENT_PLANT)))
+    stats = plant.realtime_stats
+    assert plant.diagnostics().level == DiagnosticStatus.OK
+    for ticks, missed, level in ((940, 60, DiagnosticStatus.WARN), (990, 10, DiagnosticStatus.OK),
+                                 (951, 49, DiagnosticStatus.OK), (949, 51, DiagnosticStatus.WARN)):
+        stats.ticks += ticks
+        stats.missed_periods += missed
+        status = plant.diagnostics()
+        assert status.level == level, (ticks, missed, status.message)
+        assert (status.message == f"missed {missed} of {ticks + missed} periods since the last report") is (
+            level == DiagnosticStatus.WARN)
 
 
 def test_a_realtime_plant_applies_the_newest_valid_command_of_a_burst(harness):

@@ -84,6 +84,25 @@ def test_slycot_hinfsyn_on_singular_plant_is_stopped_in_bounded_time():
         call_with_timeout(_slycot_gamma, P.A, P.B, P.C, D, n, timeout=3.0)
 
 
+def test_the_bound_is_the_workers_cpu_time_so_a_slow_live_call_is_not_killed():
+    """issue 19: a wall-clock limit fails a design that is only slow on a busy machine. A call that
+    waits (no CPU) for longer than the limit returns; one that computes past it is stopped."""
+    import time
+
+    def wait_then_answer():
+        time.sleep(1.5)
+        return 7
+
+    def spin():
+        while True:
+            pass
+    assert call_with_timeout(wait_then_answer, timeout=0.5) == 7
+    start = time.monotonic()
+    with pytest.raises(SynthesisTimeout, match="CPU time"):
+        call_with_timeout(spin, timeout=0.5)
+    assert time.monotonic() - start < 30.0  # stopped, not left running
+
+
 def test_worker_forwards_exceptions():
     def boom():
         raise ValueError("bad plant")

@@ -2,12 +2,17 @@
 
 SLICOT's ``SB10AD`` (``control.hinfsyn``) can loop forever on a rank-deficient plant (e.g.
 ``D12 = 0``).  :func:`call_with_timeout` runs the call in a forked worker process and kills it
-after ``timeout`` seconds, raising :class:`SynthesisTimeout`; exceptions raised in the worker
-are re-raised in the caller as :class:`WorkerError` with the original message.
+once it has used ``timeout`` seconds of **CPU time**, raising :class:`SynthesisTimeout`;
+exceptions raised in the worker are re-raised in the caller as :class:`WorkerError` with the
+original message. CPU time, not wall time: on a busy machine a live computation only gets a share
+of a core, and a wall-clock limit would fail a design that is merely slow (issue 19); a loop that
+never ends uses CPU time at the rate of a core whatever the load.
 """
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
+import time
 import traceback
 from typing import Any, Callable
 
@@ -31,9 +36,23 @@ def _worker(conn, fn, args, kwargs):
         conn.close()
 
 
+#: How often the worker's CPU time is read (wall s).
+_POLL = 0.1
+_TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def cpu_seconds(pid: int) -> float:
+    """CPU time (user + system, s) process ``pid`` has used; 0 where /proc cannot tell."""
+    try:
+        fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / _TICKS  # utime, stime (fields 14, 15 of stat)
+
+
 def call_with_timeout(fn: Callable[..., Any], *args, timeout: float = 30.0,
                       **kwargs) -> Any:
-    """``fn(*args, **kwargs)`` in a forked process, killed after ``timeout`` seconds.
+    """``fn(*args, **kwargs)`` in a forked process, killed after ``timeout`` seconds of its CPU time.
 
     The return value must be picklable.
 
@@ -50,9 +69,12 @@ def call_with_timeout(fn: Callable[..., Any], *args, timeout: float = 30.0,
     proc.start()
     child.close()
     try:
-        if not parent.poll(timeout):
-            raise SynthesisTimeout(f"{getattr(fn, '__name__', fn)!s} did not finish within "
-                                   f"{timeout:g} s (killed); the plant is probably ill-posed")
+        while not parent.poll(_POLL):
+            if not proc.is_alive() and not parent.poll(0):
+                raise EOFError
+            if cpu_seconds(proc.pid) > timeout:
+                raise SynthesisTimeout(f"{getattr(fn, '__name__', fn)!s} did not finish within "
+                                       f"{timeout:g} s of CPU time (killed); the plant is probably ill-posed")
         msg = parent.recv()
     except EOFError:
         proc.join(1.0)
