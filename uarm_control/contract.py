@@ -63,6 +63,9 @@ def motor_service(joint: str) -> str:
 PLANT_NODE = "uarm_plant"
 #: *Ours*: the plant's companion node that serves its brake / motor / reset services.
 PLANT_SERVICES_NODE = "uarm_plant_services"
+#: *Ours*: the realtime plant's input node: its command and disturbance subscriptions are taken by
+#: the stepping thread once per period (never spun by an executor).
+PLANT_INPUTS_NODE = "uarm_plant_inputs"
 CONTROLLER_NODE = "uarm_controller"
 DISTURBANCE_NODE = "uarm_disturbance"
 RECORDER_NODE = "uarm_recorder"

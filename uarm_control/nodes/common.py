@@ -58,10 +58,13 @@ LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 #: the queue; a flooding publisher is slowed down by flow control instead.
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
-#: Reliable, keep-last 10: a realtime plant's inputs. Only the newest valid command counts (it is
-#: taken once per period); under a flood DDS drops the older ones instead of queueing them, and a
-#: few are kept so that a malformed newest message does not hide a valid one just before it.
-LATEST_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+#: Best effort, keep-last 10: a realtime plant's inputs, taken by its stepping thread once per period
+#: (the newest valid one counts; a few are kept so a malformed newest one does not hide a valid one
+#: just before it). Best effort: a realtime command is a stream refreshed every period, a lost one is
+#: a late one (the watchdog covers silence), and without the reliable protocol's acknowledgements a
+#: flood costs the plant less: measured here under 20 000 commands/s, 93–99 % of the periods kept
+#: (reliable: 88–97 %); both match reliable and best-effort publishers.
+LATEST_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
                               durability=DurabilityPolicy.VOLATILE)
 #: Reliable, keep-all: every service (brake, motor, reset, start) and its clients. rclpy's default
 #: (keep-last 10) drops requests beyond ten in flight: 50 concurrent ``/uarm/reset`` calls saw 10–11

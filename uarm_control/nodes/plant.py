@@ -43,6 +43,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -55,6 +56,7 @@ from ..contract import (
     DISTURBANCE,
     JOINT_STATES,
     LOCKSTEP,
+    PLANT_INPUTS_NODE,
     PLANT_NODE,
     REALTIME,
     RESET_SERVICE,
@@ -91,6 +93,10 @@ DIAGNOSTICS_PERIOD = 1.0
 STAMPED_DISTURBANCE_KEY = "stamped disturbance seen"
 #: Realtime: /diagnostics warns when more than this share of the periods since its last report was missed.
 MISSED_SHARE_WARNING = 0.05
+
+
+def _taken_by_the_stepping_thread(data: bytes) -> None:  # pragma: no cover - never spun
+    """The callback of the realtime input subscriptions, which no executor ever calls."""
 
 
 class PlantNode(ContractNode):
@@ -140,23 +146,29 @@ class PlantNode(ContractNode):
         self.stale_answers = 0
         self.watchdog_trips = 0
         self.command_publishers = 0
-        #: Realtime: the newest valid command and its arrival (wall), set by the command callback
-        #: without the simulator lock; the stepping thread takes it once per period.
-        self._latest_command: tuple[list[float], float] | None = None
         self._missed_window = (0, 0)  # (ticks, missed periods) at the last diagnostics
 
         self._state_pub = self.create_publisher(JointState, JOINT_STATES, RELIABLE_QOS)
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK, RELIABLE_QOS) if self.mode == LOCKSTEP else None
         self._actuators_pub = self.create_publisher(JointState, ACTUATORS, LATCHED_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE_QOS)
-        # lockstep: keep-all, a malformed or extra message must not displace a valid answer;
-        # realtime: only the newest matters (a flood is dropped by DDS, not queued); serialized on
-        # the hot path (uarm_control.wire), read and checked here
-        input_qos = INPUT_QOS if self.mode == LOCKSTEP else LATEST_INPUT_QOS
-        self._command_sub = self.create_subscription(Float64MultiArray, COMMANDS, self._on_command, input_qos,
-                                                     raw=True)
-        self._disturbance_sub = self.create_subscription(Float64MultiArray, DISTURBANCE,
-                                                         self._on_disturbance, input_qos, raw=True)
+        # serialized on the hot path (uarm_control.wire), read and checked here. Lockstep: keep-all
+        # queues taken by the executor, so a malformed or extra message never displaces a valid
+        # answer. Realtime: only the newest valid input of a period matters; the stepping thread
+        # takes them itself once per period from a companion node that no executor spins, so a
+        # flood costs no Python callback per message (issue 19: 20 000 commands/s starved the loop)
+        self._input_node: Node | None = None
+        if self.mode == LOCKSTEP:
+            self._command_sub = self.create_subscription(Float64MultiArray, COMMANDS, self._on_command,
+                                                         INPUT_QOS, raw=True)
+            self._disturbance_sub = self.create_subscription(Float64MultiArray, DISTURBANCE,
+                                                             self._on_disturbance, INPUT_QOS, raw=True)
+        else:
+            self._input_node = Node(PLANT_INPUTS_NODE, context=self.context, start_parameter_services=False)
+            self._command_sub = self._input_node.create_subscription(
+                Float64MultiArray, COMMANDS, _taken_by_the_stepping_thread, LATEST_INPUT_QOS, raw=True)
+            self._disturbance_sub = self._input_node.create_subscription(
+                Float64MultiArray, DISTURBANCE, _taken_by_the_stepping_thread, LATEST_INPUT_QOS, raw=True)
         self._state_writer = JointStateWriter(self.joint_names)
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -308,10 +320,6 @@ class PlantNode(ContractNode):
         except ValueError as error:  # MalformedMessage included
             self._reject(COMMANDS, error)
             return
-        if self.mode == REALTIME:
-            # no lock: the stepping thread takes the newest valid command once per period
-            self._latest_command = (command, time.monotonic())
-            return
         stamp = msg.stamp_ns
         with self.lock:
             verdict = self.rules.offer_command(command, stamp)
@@ -336,10 +344,6 @@ class PlantNode(ContractNode):
             self._reject(DISTURBANCE, error)
             return
         stamp = msg.stamp_ns
-        if self.mode == REALTIME:  # no lock: held from the next tick on (one reference assignment)
-            self.rules.stamped_disturbance_seen |= stamp is not None
-            self.rules.disturbance = disturbance
-            return
         with self.lock:
             verdict = self.rules.offer_disturbance(disturbance, stamp)
             if verdict is AnswerVerdict.OTHER_STEP:
@@ -364,12 +368,34 @@ class PlantNode(ContractNode):
         return self._after_step(brakes_changed)
 
     # -- realtime -------------------------------------------------------------------------------------
+    def _take_newest(self, subscription, topic: str, check):
+        """Realtime, the stepping thread: take every message waiting on ``subscription`` (keep-last
+        10) and return the newest one ``check`` accepts (``check(ArrayData)``; ``ValueError``:
+        rejected and counted), ``None`` if none."""
+        waiting = []
+        while True:
+            # rclpy's own take, as its executors call it (the subscription is on no executor)
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type, True)
+            if taken is None:
+                break
+            waiting.append(taken[0])
+        for data in reversed(waiting):
+            try:
+                return check(array_from_bytes(data))
+            except ValueError as error:  # MalformedMessage included
+                self._reject(topic, error)
+        return None
+
+    def _checked_realtime_command(self, msg) -> list[float]:
+        return checked_command(msg.data, self.sim.motor_mask, self.max_command)
+
+    def _checked_realtime_disturbance(self, msg) -> tuple[list[float], int | None]:
+        return checked_disturbance(msg.data, self.n, self.max_disturbance), msg.stamp_ns
+
     def _watchdog(self, now: float) -> list[float]:
-        """Realtime, under self.lock: the command to apply (the newest valid one); after
-        ``watchdog_timeout`` without one (once armed by a first command) zero torque and every brake engaged."""
-        latest = self._latest_command
-        if latest is not None:
-            self.rules.command, self._last_command_wall = latest
+        """Realtime, under self.lock: the command to apply; after ``watchdog_timeout`` without one
+        (once armed by a first command) zero torque and every brake engaged."""
         if not math.isfinite(self._last_command_wall) or now - self._last_command_wall <= self.watchdog_timeout:
             self._watchdog_tripped = False
             return self.rules.command
@@ -411,9 +437,16 @@ class PlantNode(ContractNode):
                 time.sleep(delay)
             now = time.perf_counter()
             missed = max(0, int((now - next_tick) / period))
+            command = self._take_newest(self._command_sub, COMMANDS, self._checked_realtime_command)
+            disturbance = self._take_newest(self._disturbance_sub, DISTURBANCE, self._checked_realtime_disturbance)
             with self.lock:
                 if not self._running:
                     break
+                if command is not None:
+                    self.rules.command, self._last_command_wall = command, time.monotonic()
+                if disturbance is not None:  # held from now on
+                    self.rules.disturbance = disturbance[0]
+                    self.rules.stamped_disturbance_seen |= disturbance[1] is not None
                 command = self._watchdog(time.monotonic())
                 revision = self.sim.brake_revision
                 for _ in range(1 + missed):  # plant time stays locked to the wall clock
@@ -471,7 +504,6 @@ class PlantNode(ContractNode):
             self.sim.reset()
             self._reset_count += 1
             self._estop_reported = None
-            self._latest_command = None
             self.rules.clear_inputs()
             if self.mode == REALTIME:
                 self.rules.time_base_ns = self.get_clock().now().nanoseconds
@@ -487,6 +519,8 @@ class PlantNode(ContractNode):
         with self.brake_changed:
             self.brake_changed.notify_all()  # waiting brake calls see _running false and return
         self.service_node.close()
+        if self._input_node is not None:
+            self._input_node.destroy_node()
         super().destroy_node()
 
 
