@@ -25,7 +25,9 @@ Supervision (:mod:`uarm_control.laws.supervision`): a plant that leaves the ROS 
 in both modes; no wall-clock timeout faults a plant that is alive but slow (``state_timeout`` and
 ``brake_answer_timeout`` are opt-in for realtime rigs and never count time this node was blocked).
 The fault path never raises: phase 255, zero torque, and an engage request to every brake of the
-experiment's joints, sent as soon as (and whenever) the brake service is there. Every callback is
+experiment's joints, sent as soon as (and whenever) the brake service is there; from then on every
+state is answered with zero torque (the law is not asked again), so a lockstep plant steps on and
+the brakes engage. Every callback is
 guarded: an unexpected error is logged with its traceback and faults the run instead of killing the node.
 """
 from __future__ import annotations
@@ -203,7 +205,8 @@ class ControllerNode(ContractNode):
             self._absorb_next_reset = True
         self._last_stamp_ns = stamp
         if not self._start_requested:
-            return  # idle: no answer, a lockstep plant waits
+            self.gate.forget()  # idle: no answer, a lockstep plant waits and re-publishes this stamp
+            return
         if self.experiment.phase == Phase.IDLE and not self._ready_to_start():
             self.gate.forget()  # answer this stamp when it comes again (lockstep re-publishes it)
             return
@@ -379,6 +382,12 @@ class ControllerNode(ContractNode):
         qd = [velocity[i] for i in self._index]
         self._collect_brake_answers()
         stamp = msg.stamp_ns
+        if self.experiment.phase == Phase.FAULT:
+            # the fault hold: every state answered with zero torque, the law no longer asked, so a
+            # lockstep plant keeps stepping and the requested brakes engage
+            self._waiting = None
+            self._publish_command([0.0] * len(self._names), stamp)
+            return
         output = self.experiment.step(stamp * 1e-9, q, qd)
         if output is None:
             return  # a brake answer is due: hold this state until it arrives (the timer retries)
