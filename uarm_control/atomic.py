@@ -28,7 +28,8 @@ def fsync_directory(directory: Path) -> None:
 
 @contextmanager
 def atomic_path(path: Path | str, *, fsync: bool = True) -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; on success rename it to ``path``.
+    """Yield a temporary path next to ``path`` (its folder made if missing); on success rename it to
+    ``path``.
 
     The temporary name keeps ``path``'s suffix (``.x.png.tmp-<pid>`` would confuse tools that
     pick a format from the suffix, so it is ``.<name>.tmp-<pid><suffix>``). On an exception
@@ -47,6 +48,7 @@ def atomic_path(path: Path | str, *, fsync: bool = True) -> Iterator[Path]:
         Where to write the content.
     """
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)  # the folder check_writable allowed to be made
     temporary = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
     try:
         yield temporary
