@@ -1,23 +1,32 @@
-"""Shared, cached results for the synthesis tests (one full design run per test session)."""
+"""Shared, cached results for the synthesis tests (one full design run per test run, shared by the
+pytest-xdist workers: ``_shared``)."""
 from __future__ import annotations
 
 import functools
 import json
-import tempfile
 from pathlib import Path
 
 import control
 import numpy as np
+from _shared import shared_file
+
+
+def _design(path: Path) -> None:
+    from uarm_control.cli.design import main
+
+    assert main(["--json", str(path), "--quiet"]) == 0
+
+
+def design_path() -> Path:
+    """The design file of ``design --json`` (seed 000, every controller), made once per test run."""
+    return shared_file("design/design.json", _design)
 
 
 @functools.lru_cache(maxsize=None)
 def design_run() -> tuple[dict, str]:
-    """Run ``design --json`` once (via its ``main``) and return (file content, path)."""
-    from uarm_control.cli.design import main
-    out = Path(tempfile.mkdtemp(prefix="uarm_design_")) / "design.json"
-    rc = main(["--json", str(out), "--quiet"])
-    assert rc == 0
-    return json.loads(out.read_text()), str(out)
+    """``(content, path)`` of :func:`design_path`."""
+    path = design_path()
+    return json.loads(path.read_text()), str(path)
 
 
 def ss_from(d: dict, dt=None) -> control.StateSpace:

@@ -3,20 +3,25 @@
 - Every test that touches ROS gets its own ROS_DOMAIN_ID on localhost only. Domain ids are claimed
   with an advisory file lock (released when the test ends or its process dies), so concurrent test
   runs on this machine never share a domain.
-- ``design_file``: seed 000's robust controllers, designed once per session.
+- ``design_file``: seed 000's robust controllers, designed once per test run and shared by the
+  pytest-xdist workers (``_shared``).
 - ``busy_load``: busy-loop processes that a test starts and stops itself (a machine under load);
   ``pytest --busy N`` runs the whole suite beside N of them.
 """
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from contextlib import contextmanager
 from typing import Iterator
 
 import pytest
+
+from _shared import CACHE_ENV
 
 from uarm_control import kernels
 from uarm_control.harness.domain import private_domain
@@ -50,15 +55,34 @@ def pytest_addoption(parser):
                      help="run the suite beside N busy-loop processes (a loaded machine)")
 
 
-@pytest.fixture(scope="session", autouse=True)
-def suite_under_load(request):
-    """``--busy N``: N busy-loop processes for the whole session."""
-    count = request.config.getoption("--busy")
-    if not count:
-        yield []
+def _is_worker(config) -> bool:
+    return hasattr(config, "workerinput")
+
+
+def pytest_configure(config):
+    """In the controlling process (not in xdist workers, which inherit both): the shared directory
+    of ``_shared`` and, with ``--busy N``, the N busy processes for the whole run."""
+    if _is_worker(config):
         return
-    with busy_processes(count, seconds=4 * 3600) as pids:
-        yield pids
+    kernels.warm_up()  # compiled into numba's on-disk cache once, before the workers start and load it
+    shared = tempfile.mkdtemp(prefix="uarm_test_shared_")
+    os.environ[CACHE_ENV] = shared
+    config._uarm_shared = shared
+    count = config.getoption("--busy")
+    if count:
+        config._uarm_busy = busy_processes(count, seconds=4 * 3600)
+        config._uarm_busy.__enter__()
+
+
+def pytest_unconfigure(config):
+    if _is_worker(config):
+        return
+    busy = getattr(config, "_uarm_busy", None)
+    if busy is not None:
+        busy.__exit__(None, None, None)
+    shared = getattr(config, "_uarm_shared", None)
+    if shared:
+        shutil.rmtree(shared, ignore_errors=True)
 
 
 @pytest.fixture
@@ -76,13 +100,12 @@ def compiled_kernels():
 
 
 @pytest.fixture(scope="session")
-def design_file(tmp_path_factory):
-    """Seed 000's eight robust controllers (``design --no-lmi``), designed once per session."""
-    from uarm_control.cli.design import main
+def design_file():
+    """Seed 000's eight robust controllers (``design --json``, LMI cross-check included), designed
+    once per test run whatever the number of workers (``_synthesis_common.design_path``)."""
+    from _synthesis_common import design_path
 
-    path = tmp_path_factory.mktemp("design") / "design.json"
-    assert main(["--json", str(path), "--no-lmi", "-q"]) == 0
-    return path
+    return design_path()
 
 
 @pytest.fixture

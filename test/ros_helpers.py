@@ -58,7 +58,11 @@ def stamp_seconds(msg: JointState) -> float:
 
 
 class LockstepProbe(Node):
-    """Records each new plant state and answers it with ``policy(state)`` (``None``: no answer)."""
+    """Records each new plant state and answers it with ``policy(state)`` (``None``: no answer).
+
+    A state that comes before the plant's command subscription has matched ours is left for its
+    re-publication (lockstep plants send a waiting state again): an answer published then would be
+    lost, and the plant would wait for it for ever."""
 
     def __init__(self, context, policy: Callable[[JointState], list[float] | None], name: str = "probe",
                  topic: str = COMMANDS) -> None:
@@ -72,6 +76,8 @@ class LockstepProbe(Node):
 
     def _on_state(self, msg: JointState) -> None:
         self.all_messages += 1
+        if self.publisher.get_subscription_count() == 0:
+            return  # the plant does not hear us yet: answer this stamp when it is re-published
         if not self.gate.first_time(ns_from_stamp(msg.header.stamp)):
             return
         self.states.append(msg)

@@ -12,6 +12,9 @@ from uarm_control.experiment import run_without_ros
 from uarm_control.harness.seed001 import UARM_CASE, seed001_runs
 from uarm_control.scoring import load_run
 
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
+pytestmark = pytest.mark.xdist_group("seed001")
+
 CASES = [case for case, _, _ in seed001.CASES]
 
 

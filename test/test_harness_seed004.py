@@ -19,6 +19,9 @@ from uarm_control.harness.seed004 import STATIONARY_WINDOW_S, seed004_parameters
 from uarm_control.laws.disturbances import steps_and_chirps
 from uarm_control.scoring import load_run
 
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker (with the other seed-004 files: one design).
+pytestmark = pytest.mark.xdist_group("seed004")
+
 P = seed004.TABLE_1
 
 
@@ -71,7 +74,10 @@ def test_robust_stability_as_the_seed_claims(results):
     K, Kh = results["design"]["methods"][LMI_HINF], results["design"]["methods"][LMI_HINF_NOMINAL]
     assert K["exported"]["order"] == 6
     assert K["ssv"]["rs_real_peak"] < 1.0 and K["exported"]["ssv"]["rs_real_peak"] < 1.0     # seed: μ_RS < 1 (real δ)
-    assert Kh["ssv"]["rs_real_peak"] > 1.0 and Kh["ssv"]["RS"]["peak_db"] > 10.0           # seed: ≈ 15 dB
+    # seed, Fig. 4: K̂'s μ_RS ≈ 15 dB, read off a plot with a 5-dB grid (±2 dB); it matches the complex-δ
+    # bound (the real-δ peak, 7.7 dB here, is below it but above 0 dB: K̂ is not robustly stable)
+    assert Kh["ssv"]["RS"]["peak_db"] == pytest.approx(15.0, abs=2.0)
+    assert Kh["ssv"]["rs_real_peak"] > 1.0 and Kh["ssv"]["rs_real_peak"] < 10 ** (Kh["ssv"]["RS"]["peak_db"] / 20)
     assert K["sampled_data_stable"] == {"k_low": True, "k_high": True}
 
 

@@ -24,6 +24,9 @@ from uarm_control.scoring import (
 from uarm_control.scoring.bagdata import experiment_window, receive_to_plant_time
 from uarm_control.scoring.plots import phase_changes
 
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
+pytestmark = pytest.mark.xdist_group("scoring")
+
 NAMES = ["joint1", "joint2", "joint3"]
 H_NS = 1_000_000  # 1 kHz
 N = 5000  # samples k = 0..N: T_f = 5 s

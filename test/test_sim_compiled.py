@@ -3,6 +3,10 @@ reference of sim/rig.py: random states, brake and stiction sets, commands, frict
 velocity reversals, delays and lags, noise; whole experiment runs; the kernel selection."""
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -131,14 +135,8 @@ def test_a_state_the_encoder_cannot_count_raises_like_the_reference():
 @pytest.mark.parametrize("law, plant", [("ct", {}), ("mu", {}), ("h2", {"friction_static": [0.03, 0.03, 0.03],
                                                                        "encoder_noise": 1e-4, "command_delay": 1,
                                                                        "actuator_time_constant": 0.002})])
-def test_whole_experiment_runs_agree_with_the_reference(law, plant, tmp_path_factory):
-    design = ""
-    if law != "ct":
-        from uarm_control.cli.design import main as design_main
-        path = tmp_path_factory.getbasetemp() / "compiled_design.json"
-        if not path.exists():
-            assert design_main(["--json", str(path), "--no-lmi", "-q"]) == 0
-        design = str(path)
+def test_whole_experiment_runs_agree_with_the_reference(law, plant, request):
+    design = "" if law == "ct" else str(request.getfixturevalue("design_file"))
     runs = {kernel: run_without_ros(ExperimentParameters({"brakes_engaged": "joint3", "kernel": kernel, **plant},
                                                          {"law": law, "design_file": design, "kernel": kernel},
                                                          {"profile": "td1"}))
@@ -159,8 +157,14 @@ def test_models_without_a_kernel_and_the_setting_select_the_python_path():
 
 
 def test_the_kernels_are_cached_on_disk():
-    """cache=True: numba keeps the compiled code beside kernels.py, so a new process loads it."""
+    """cache=True: numba keeps the compiled code beside kernels.py, so a new process loads it: every
+    kernel of ``warm_up`` comes from the cache there (hits, no misses) once this process compiled it."""
     kernels.warm_up()
-    for dispatcher in (kernels.rig_period, kernels.computed_torque_3r, kernels.state_space_step):
-        assert dispatcher.stats.cache_hits or dispatcher.stats.cache_misses  # the cache was consulted
-        assert dispatcher._cache._cache_path  # and has a place on disk
+    script = ("import json\nfrom uarm_control import kernels\nkernels.warm_up()\n"
+              "names = ('rig_period', 'computed_torque_3r', 'state_space_step')\n"
+              "print(json.dumps({n: [sum(getattr(kernels, n).stats.cache_hits.values()),"
+              " sum(getattr(kernels, n).stats.cache_misses.values())] for n in names}))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=True)
+    stats = json.loads(out.stdout.strip().splitlines()[-1])
+    for name, (hits, misses) in stats.items():
+        assert hits >= 1 and misses == 0, (name, hits, misses)

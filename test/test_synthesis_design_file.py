@@ -20,8 +20,16 @@ from uarm_control.synthesis.design_file import (
     write_design_file,
 )
 
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
+pytestmark = pytest.mark.xdist_group("synthesis_design_file")
+
 METHODS = ("h2", "hinf", "h2hinf", "mu")
 CASES = [(p, m) for p in (1, 2) for m in METHODS]
+#: Exported controllers whose sampled-data H2 norm is more than 5 % below the continuous one
+#: (docs/design.md): the high-gain mixed controllers and phase 2's μ (the direct-discrete route).
+OUTSIDE_CONTINUOUS_TOLERANCE = {(1, "h2hinf"), (2, "h2hinf"), (2, "mu")}
+#: Controllers exported by the direct-discrete route (designed on the discretized plant).
+DIRECT_DISCRETE = {(2, "mu")}
 
 
 @pytest.fixture(scope="module")
@@ -88,9 +96,19 @@ def test_exported_controllers_stabilize_and_norms_recomputed(design, phase, meth
     assert e["h2_norm"] == pytest.approx(h2_sd, rel=1e-4)
     CL0 = control.ss(CL.A, CL.B, CL.C, 0 * CL.D)
     assert e["continuous"]["h2_norm"] == pytest.approx(control.system_norm(CL0, 2), rel=1e-4)
-    if e["digital"]["within_tolerance"]:
-        assert abs(hinf_d / hinf_c - 1) <= 0.05
-        assert abs(e["h2_norm"] / e["continuous"]["h2_norm"] - 1) <= 0.05
+    # the sampled-data H∞ norm always within 5 % of the continuous one; the H2 norm within 5 % of
+    # the continuous one, or, for the controllers listed below (whose continuous H2 has 12–15 % of
+    # its weight above Nyquist), within 5 % of its part below Nyquist. The list may shrink, not grow.
+    assert abs(hinf_d / hinf_c - 1) <= 0.05
+    tolerance = e["digital"]["tolerance"]
+    assert tolerance == 0.05
+    if (phase, method) in OUTSIDE_CONTINUOUS_TOLERANCE:
+        assert not e["digital"]["within_tolerance"]
+        assert abs(e["h2_norm"] / e["continuous"]["h2_norm_below_nyquist"] - 1) <= tolerance
+        assert e["digital"]["within_tolerance_of_inband"]
+    else:
+        assert e["digital"]["within_tolerance"]
+        assert abs(e["h2_norm"] / e["continuous"]["h2_norm"] - 1) <= tolerance
 
 
 @pytest.mark.parametrize("phase", [1, 2])
@@ -177,8 +195,14 @@ def test_reduction_within_stated_bound(design, phase, method):
     # floating-point floor: the mixed controllers have DC gains ~1e6 (near-integrator)
     floor = 1e-9 * control.system_norm(K, "inf")
     assert red["error_hinf"] <= red["error_bound_hinf"] * (1 + 1e-6) + floor
-    if dg["route"] != "reduction+tustin":
+    assert (dg["route"] == "direct-discrete") == ((phase, method) in DIRECT_DISCRETE)
+    if dg["route"] == "direct-discrete":
+        # no Tustin round trip to check: the exported controller is the direct design itself
+        direct = dg["direct"]
+        assert direct["stable"] and len(e["discrete_controller"]["A"]) == direct["order"]
+        assert e["gamma"] == direct["gamma"] and e["hinf_norm"] == pytest.approx(direct["hinf_norm"], rel=1e-3)
         return
+    assert dg["route"] == "reduction+tustin"
     Kd = ss_from(e["discrete_controller"], e["discrete_controller"]["dt"])
     Kr = d2c_tustin(SS(Kd.A, Kd.B, Kd.C, Kd.D, Kd.dt), dg["prewarp"])
     diff = K - control.ss(Kr.A, Kr.B, Kr.C, Kr.D)

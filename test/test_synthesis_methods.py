@@ -15,6 +15,9 @@ from uarm_control.synthesis.options import DesignOptions
 from uarm_control.synthesis.pipeline import METHODS as PIPELINE_METHODS
 from uarm_control.synthesis.pipeline import phase_context
 
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
+pytestmark = pytest.mark.xdist_group("synthesis_methods")
+
 
 @pytest.fixture(scope="module")
 def ctx():

@@ -19,6 +19,9 @@ from uarm_control.synthesis.norms import h2_norm, hinf_norm, sigma_max
 from uarm_control.synthesis.pipeline import seed_mixed_weights
 from uarm_control.synthesis.weights import seed_phase_parameters
 
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
+pytestmark = pytest.mark.xdist_group("synthesis_mixed")
+
 
 def _problem(phase):
     plant = build_generalized_plant(seed_phase_parameters(phase))

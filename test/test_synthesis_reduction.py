@@ -19,6 +19,9 @@ from uarm_control.synthesis.reduction import (
     reduce_for_sampling,
 )
 
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
+pytestmark = pytest.mark.xdist_group("synthesis_reduction")
+
 
 def _diff_norm(G, H):
     d = parallel(G, SS(H.A, H.B, -H.C, -H.D))

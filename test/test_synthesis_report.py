@@ -23,6 +23,9 @@ from uarm_control.synthesis.report.differences import why_differ
 from uarm_control.synthesis.report.studies import KV_SWEEP
 from uarm_control.synthesis.report.table5 import table5
 
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
+pytestmark = pytest.mark.xdist_group("synthesis_report")
+
 FAST = ("h2", "hinf", "mu")
 
 

@@ -20,6 +20,9 @@ from uarm_control.synthesis.seed004.plant import performance_weight
 
 from _seed004_common import seed004_design
 
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker (with the other seed-004 files: one design).
+pytestmark = pytest.mark.xdist_group("seed004")
+
 P = seed004.TABLE_1
 K_NOMINAL = seed004.ALPHA * P["k_high"] + seed004.BETA * P["k_low"]           # eq. 1b
 K_BAR = seed004.ALPHA * P["k_high"] - seed004.BETA * P["k_low"]               # eq. 1c
