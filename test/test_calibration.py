@@ -17,6 +17,9 @@ from uarm_control.harness.config import experiment_parameters, rig_plant_paramet
 from uarm_control.harness.inprocess import RunSpec, recorder_factory, run_experiment
 from uarm_control.scoring import load_run, score_run
 
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
+pytestmark = pytest.mark.xdist_group("calibration")
+
 BASE = ExperimentParameters(plant=rig_plant_parameters("default")).complete()[0]
 #: The rig the bags are recorded on, unknown to the calibration (its noise seed too).
 HIDDEN = {"friction_coulomb": [0.03, 0.03, 0.03], "command_delay": 3, "encoder_noise": 1.0e-4, "noise_seed": 12345}
@@ -115,3 +118,43 @@ def test_the_delay_measured_from_commands_and_efforts_is_the_rigs(tmp_path, doma
                    extra_nodes=[recorder_factory(bag, controller="ct", disturbance="td1")])
     d, corr = estimate_command_delay(load_run(bag))
     assert d == delay and corr > 0.99
+
+
+#: Seed 000, Tables 6–8, typed again: (E_τ N·m·s, L2 °²) per (law, disturbance).
+SEED_TABLES = {("h2", "none"): (1.78, 4.9), ("hinf", "none"): (1.09, 3.6), ("h2hinf", "none"): (1.41, 3.1),
+               ("mu", "none"): (1.31, 3.8), ("h2", "td1"): (2.54, 12.6), ("hinf", "td1"): (1.13, 6.8),
+               ("h2hinf", "td1"): (1.70, 6.1), ("mu", "td1"): (1.20, 4.6), ("h2", "td2"): (2.76, 14.9),
+               ("hinf", "td2"): (1.34, 7.7), ("h2hinf", "td2"): (1.80, 7.2), ("mu", "td2"): (1.36, 6.7)}
+
+
+def test_a_small_calibrate_tables_run_fits_tables_6_7_and_holds_table_8_out(tmp_path, design_file):
+    """``calibrate --tables seed000`` end to end on a tiny budget (one shared Coulomb friction, the
+    joints being identical modules): the 16 fitted cells are Tables 6–7 as printed, the 8 held-out
+    ones Table 8, the report's ratios and mean |ln| recomputed from its cells, the loss not above
+    the start, the fitted value within its bounds, and the fitted file a plant params file that runs.
+    (The output folder does not exist yet: calibrate makes it.)"""
+    out, report_path = tmp_path / "new" / "rig.yaml", tmp_path / "new" / "report.json"
+    assert calibrate(["--tables", "seed000", "--fit", "friction_coulomb", "--output", str(out),
+                      "--json", str(report_path), "--design-file", str(design_file), "--max-evaluations", "2",
+                      "--refine-evaluations", "0", "--workers", "2", "--no-progress", "--time-limit", "3600"]) == 0
+    report = json.loads(report_path.read_text())
+    metric_index = {"E_tau": 0, "L2": 1}
+    fitted_keys = {(c["law"], c["disturbance"], c["metric"]) for c in report["cells"]}
+    held_keys = {(c["law"], c["disturbance"], c["metric"]) for c in report["held_out"]}
+    assert fitted_keys == {(law, d, m) for (law, d) in SEED_TABLES if d != "td2" for m in metric_index}
+    assert held_keys == {(law, "td2", m) for (law, d) in SEED_TABLES if d == "td2" for m in metric_index}
+    for cell in report["cells"] + report["held_out"]:
+        assert cell["target"] == SEED_TABLES[cell["law"], cell["disturbance"]][metric_index[cell["metric"]]]
+        assert cell["ours"] > 0 and cell["ratio"] == pytest.approx(cell["ours"] / cell["target"], rel=1e-12)
+    assert report["fit_mean_abs_log_ratio"] == pytest.approx(
+        np.mean([abs(math.log(c["ratio"])) for c in report["cells"]]), rel=1e-9)
+    assert report["held_out_mean_abs_log_ratio"] == pytest.approx(
+        np.mean([abs(math.log(c["ratio"])) for c in report["held_out"]]), rel=1e-9)
+    assert report["loss"] <= report["start_loss"] and report["fit"] == ["friction_coulomb[0,1,2]"]
+    entry = report["parameters"]["friction_coulomb[0,1,2]"]
+    assert entry["bounds"][0] <= entry["fitted"] <= entry["bounds"][1]
+    fitted = yaml.safe_load(out.read_text())["uarm_plant"]["ros__parameters"]
+    assert fitted["friction_coulomb"] == [entry["fitted"]] * 3
+    run = run_without_ros(ExperimentParameters(plant=fitted))
+    assert np.all(np.isfinite(run.position)) and sorted(p.name for p in out.parent.iterdir()) == ["report.json",
+                                                                                                 "rig.yaml"]

@@ -64,7 +64,8 @@ def test_the_report_names_every_law_and_profile_and_links_png_figures(tmp_path):
 
 def test_zero_runs_and_one_sample_do_not_crash(tmp_path):
     empty = write_report([], tmp_path / "empty")
-    assert empty.is_file() and "0" in empty.read_text(encoding="utf-8")
+    text = empty.read_text(encoding="utf-8")
+    assert "- **runs**: 0\n" in text and "- **samples**: 0\n" in text and "No runs: nothing to summarise." in text
     for link in linked_files(empty):
         assert (empty.parent / link).is_file()
     one = write_report(campaign(samples=1, faulted=()), tmp_path / "one")

@@ -106,8 +106,16 @@ def test_a_noisy_ordering_counts_its_wins_and_tests_them_as_scipy_does():
     assert 0 < wins < 30
     assert c.n_better == wins and c.share_better == pytest.approx(wins / 30)
     assert c.p_value == pytest.approx(stats.binomtest(wins, 30, 0.5).pvalue)
+    # the percentile interval of a mean of 30 has the normal-theory width 2 z s / sqrt(n) (s with
+    # ddof 0, as the bootstrap resamples the sample itself) to within its skew and resampling noise
+    d = np.log(b / a)
+    width = 2.0 * stats.norm.ppf(0.975) * d.std(ddof=0) / math.sqrt(len(d))
+    assert c.interval[1] - c.interval[0] == pytest.approx(width, rel=0.1)
+    assert (c.interval[0] + c.interval[1]) / 2 == pytest.approx(d.mean(), abs=0.1 * width)
     # a wider level gives a wider interval around the same mean
     wide = st.paired_comparison(runs, "E_tau", "td1", "hinf", "h2", confidence=0.999)
+    assert wide.interval[1] - wide.interval[0] == pytest.approx(width * stats.norm.ppf(0.9995)
+                                                                / stats.norm.ppf(0.975), rel=0.15)
     assert wide.interval[0] <= c.interval[0] <= c.mean_log_ratio <= c.interval[1] <= wide.interval[1]
 
 

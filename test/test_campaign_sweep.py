@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -27,6 +28,9 @@ from uarm_control.campaign.sweep import SweepOptions, nominal_nodes, run_sweep, 
 from uarm_control.campaign.task import SweepRun, judge, run_sweep_task
 from uarm_control.scoring import load_run
 from uarm_control.sim.parameters import rig_from
+
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
+pytestmark = pytest.mark.xdist_group("campaign_sweep")
 
 NODES = nominal_nodes("calibrated")
 NOMINAL = NODES[0]
@@ -175,6 +179,11 @@ def test_a_small_sweep_on_a_local_cluster(local_sweep, design_file):
     with pytest.raises(ValueError, match="another seed"):
         run_sweep(SweepOptions(output=out, samples=3, laws=("ct",), disturbances=("td1",), seed=12,
                                design_file=str(design_file), progress=False), log=lambda m: None)
+    # and so is another rig (the nominal plant the samples perturb), with the folder left as it was
+    other_rig = "default" if header["identity"]["rig"] != "default" else "calibrated"
+    with pytest.raises(ValueError, match="another nominal_plant_sha256, rig"):
+        run_sweep(replace(_small(out, design_file, workers=2, bags=True), rig=other_rig), log=lambda m: None)
+    assert load_results(out / "results.json")[1] == runs
 
 
 def _dask(*args: str, log: Path) -> subprocess.Popen:

@@ -155,8 +155,10 @@ def _process(name, domain_id, *args):
 
 
 def test_realtime_run_with_separate_processes_completes(domain_id, ros_context, design_file):
+    # the plant's 50-ms watchdog has its own tests; on a loaded machine a controller process can be
+    # descheduled that long, so here it is 1 s and a trip still fails the test
     plant = _process("plant_sim", domain_id, "--params-file", str(ROOT / "config" / "plant.yaml"),
-                     "-p", "mode:=realtime")
+                     "-p", "mode:=realtime", "-p", "watchdog_timeout:=1.0")
     disturbance = _process("disturbance", domain_id, "-p", "profile:=td1", "-p", "time_origin:=experiment")
     harness = Harness(ros_context)
     collector = harness.add(Collector(ros_context))

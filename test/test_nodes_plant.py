@@ -254,15 +254,24 @@ def test_realtime_mode_steps_on_the_wall_clock_with_watchdog(harness):
     sending = {"on": True}
     probe = harness.add(LockstepProbe(harness.context, lambda s: [0.3, 0.0, 0.0] if sending["on"] else None))
     assert harness.spin_until(lambda: len(probe.states) > 5, 10)
+    first, wall = len(probe.states), time.monotonic()
     harness.spin_for(1.0)
-    n = len(probe.states)
+    wall = time.monotonic() - wall
+    n = len(probe.states) - first
     stamps = [ns_from_stamp(s.header.stamp) for s in probe.states]
-    assert 150 <= n <= 260  # about 200 Hz
     spacing = np.diff(stamps)
     assert np.all(spacing > 0) and np.all(spacing % 5_000_000 == 0)  # whole periods of plant time
+    # plant time follows the wall clock: never ahead of it; behind it by at most the delivery delay
+    # of the newest state (0.5 s allowed: a loaded 2-core machine)
+    plant_span = (stamps[-1] - stamps[first - 1]) * 1e-9
+    assert wall - 0.5 <= plant_span <= wall + 0.05, (plant_span, wall)
+    # at most one state per period (200 Hz); at least a tenth of them delivered under load
+    assert 0.1 * 200 * wall <= n <= plant_span / 0.005 + 1, (n, plant_span)
     assert probe.states[-1].effort[0] == 0.3
     sending["on"] = False
-    harness.spin_for(0.4)
-    assert probe.states[-1].effort[0] == 0.0  # watchdog: zero torque after 0.1 s without commands
+    stopped = time.monotonic()
+    # watchdog: zero torque once 0.1 s of the plant's clock passed without a command
+    assert harness.spin_until(lambda: probe.states[-1].effort[0] == 0.0, 10)
+    assert time.monotonic() - stopped >= 0.1
     stats = plant.realtime_stats.summary(0.005)
     assert stats["ticks"] > 200

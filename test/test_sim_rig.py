@@ -161,13 +161,26 @@ def test_torque_saturation():
 def test_encoder_quantization_and_velocity_estimate():
     sim = RigSimulator(RigConfig(), configuration="AAA")
     res = DEFAULT_ENCODER_RESOLUTION
-    for _ in range(300):
+    T = sim.period
+    a = math.exp(-2.0 * math.pi * 100.0 * T)  # the 100-Hz first-order filter of the rig's velocity estimate
+    # a backward difference lags a ramp by T/2, the filter by a T / (1 - a); the quantization errors
+    # (each within res/2) reach the filtered difference through (1 - a)/T (e_k - (1 - a) sum a^j e_k-1-j),
+    # so at most (1 - a) res / T: 0.057 rad/s here
+    lag, noise = T / 2 + a * T / (1 - a), (1 - a) * res / T
+    previous = sim.qd.copy()
+    worst = 0.0
+    for k in range(300):
         m = sim.step([0.3, 0.1, 0.05])
         counts = m.position / res
         assert np.allclose(counts, np.round(counts), atol=1e-6)
         assert np.abs(m.position - sim.q).max() <= res / 2 + 1e-15
-    # the filtered difference follows the true velocity with ~1/(2 pi 100 Hz) lag
-    assert np.allclose(m.velocity, sim.qd, atol=0.05 * np.abs(sim.qd).max() + 2 * res * 1000)
+        accel = (sim.qd - previous) / T
+        previous = sim.qd.copy()
+        if k >= 50:  # a^50 = 2e-14: the start transient is gone
+            worst = max(worst, np.abs(m.velocity - (sim.qd - accel * lag)).max())
+    assert np.abs(sim.qd).max() > 1.0
+    assert worst <= noise + 2e-3  # + the jerk's share of the lag
+    assert worst > 0.2 * noise     # the quantization is visible: the estimate is not the true velocity
 
 
 def test_velocity_estimator_tracks_a_ramp():

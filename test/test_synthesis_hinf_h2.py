@@ -1,4 +1,6 @@
 """H∞ and H2 syntheses: optimality, SLICOT cross-check, ill-posed plants in bounded time."""
+import time
+
 import control
 import numpy as np
 import pytest
@@ -79,9 +81,12 @@ def test_slycot_hinfsyn_on_singular_plant_is_stopped_in_bounded_time():
     P, n = _plant(2)
     D = P.D.copy()
     D[0:2, 4:6] = 0.0
-    # SB10AD loops on this plant; the worker is killed after the time limit
-    with pytest.raises((SynthesisTimeout, WorkerError)):
+    # SB10AD loops on this plant (it neither answers nor raises); the worker is killed after 3 s of
+    # its CPU time. (An error the worker raises is WorkerError: test_worker_forwards_exceptions.)
+    start = time.monotonic()
+    with pytest.raises(SynthesisTimeout, match="did not finish within 3 s of CPU time"):
         call_with_timeout(_slycot_gamma, P.A, P.B, P.C, D, n, timeout=3.0)
+    assert time.monotonic() - start < 120.0  # killed, not left running (wall: however busy the machine)
 
 
 def test_the_bound_is_the_workers_cpu_time_so_a_slow_live_call_is_not_killed():
@@ -127,8 +132,14 @@ def test_h2_controller_is_optimal_and_d11_treatment(phase):
     assert J == pytest.approx(h2_optimal_cost(P, n, n), rel=1e-6)
     Kr = h2_riccati(P, n, n)[0]
     assert h2_norm(lft_lower(P, Kr, n, n)) == pytest.approx(J, rel=1e-6)
+    # and SLICOT's H2 controller (SB10HD through control.h2syn) on the same plant, D11 zeroed
+    P0 = zero_d11(P, n, n)
+    K_sly = control.h2syn(control.ss(P0.A, P0.B, P0.C, P0.D), n, n)
+    cl_sly = lft_lower(P, SS(K_sly.A, K_sly.B, K_sly.C, K_sly.D), n, n)
+    assert h2_norm(cl_sly) == pytest.approx(J, rel=1e-6)
     # local optimality: random perturbations of the controller never decrease the cost
     rng = np.random.default_rng(phase)
+    checked = 0
     for _ in range(5):
         dA, dB, dC = (1e-3 * rng.standard_normal(M.shape) * (1 + np.abs(M))
                       for M in (K.A, K.B, K.C))
@@ -136,3 +147,5 @@ def test_h2_controller_is_optimal_and_d11_treatment(phase):
         clp = lft_lower(P, Kp, n, n)
         if is_stable(clp):
             assert h2_norm(clp) >= J * (1 - 1e-9)
+            checked += 1
+    assert checked == 5  # perturbations of 0.1 % keep the loop stable: every one is compared

@@ -1,0 +1,82 @@
+"""Seed 000's printed numbers as tests (issue 25.2): Table 5's γ per method and phase.
+
+The seed's values are typed again here from the paper (not read from ``uarm_control.seed000``), each
+with the tolerance its reading allows and the reason for it (docs/assumptions.md, *Synthesis*).
+"""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
+pytestmark = pytest.mark.xdist_group("seed000_numbers")
+
+#: Seed 000, Table 5, as printed: H∞ γ, H2/H∞ γ, μ-synthesis γ of iterations 1 and 2.
+TABLE_5 = {1: {"hinf": 1.43, "h2hinf": 1.05, "mu": (1.43, 0.99)},
+           2: {"hinf": 0.94, "h2hinf": 0.999, "mu": (0.94, 0.92)}}
+#: Phase 1: the plant is printed in full but for the OCR-damaged phase-1 K_v (read 20) and ε (read
+#: 1 %), docs/assumptions.md; those readings move γ by about 1 %: 3 % allowed.
+PHASE1_RTOL = 0.03
+#: Phase 2: the weights E1/E2 are printed with the wrong shape and H∞'s γ is 6.6 % below the seed's
+#: with every printed number honoured (docs/results.md, "Why the numbers differ"): 10 % allowed for
+#: H∞ and μ's first iteration; μ's second (0.794 against 0.92) and the mixed channel depend on the
+#: damaged weights and are checked by their orderings only.
+PHASE2_RTOL = 0.10
+
+
+@pytest.fixture(scope="module")
+def design(design_file) -> dict:
+    return json.loads(design_file.read_text())
+
+
+def _method(design: dict, phase: int, method: str) -> dict:
+    return design["phases"][str(phase)]["methods"][method]
+
+
+def _mu_gammas(design: dict, phase: int) -> list[float]:
+    return [it["gamma"] for it in _method(design, phase, "mu")["details"]["iterations"]]
+
+
+def test_table5_phase1_gammas_within_the_damaged_readings(design):
+    seed = TABLE_5[1]
+    assert _method(design, 1, "hinf")["details"]["gamma_opt"] == pytest.approx(seed["hinf"], rel=PHASE1_RTOL)
+    assert _method(design, 1, "h2hinf")["gamma"] == pytest.approx(seed["h2hinf"],
+                                                                                     rel=PHASE1_RTOL)
+    mu = _mu_gammas(design, 1)
+    assert mu[0] == pytest.approx(seed["mu"][0], rel=PHASE1_RTOL)
+    assert mu[1] == pytest.approx(seed["mu"][1], rel=PHASE1_RTOL)
+
+
+def test_table5_phase2_hinf_within_the_damaged_weights(design):
+    seed = TABLE_5[2]
+    assert _method(design, 2, "hinf")["details"]["gamma_opt"] == pytest.approx(seed["hinf"], rel=PHASE2_RTOL)
+    assert _mu_gammas(design, 2)[0] == pytest.approx(seed["mu"][0], rel=PHASE2_RTOL)
+
+
+@pytest.mark.parametrize("phase", (1, 2))
+def test_table5_orderings(design, phase):
+    """What Table 5 shows in both phases, whatever the damaged numbers: μ's first iteration is the H∞
+    design (equal γ), D-K iteration lowers γ, and the H∞ γ of phase 2 is below phase 1's."""
+    hinf = _method(design, phase, "hinf")
+    mu = _mu_gammas(design, phase)
+    assert mu[0] == pytest.approx(hinf["gamma"], rel=1e-9)  # iteration 1 = the central H∞ controller
+    assert all(b < a for a, b in zip(mu, mu[1:]))
+    # the exported (reduced, discretized) μ controller keeps the best iteration's γ to 0.1 %
+    assert _method(design, phase, "mu")["gamma"] == pytest.approx(min(mu), rel=1e-3)
+    # H∞ sits just above its optimum (the central controller at (1 + margin) γ_opt)
+    details = hinf["details"]
+    assert hinf["gamma"] == pytest.approx((1 + details["margin"]) * details["gamma_opt"], rel=1e-9)
+    assert _method(design, 2, "hinf")["details"]["gamma_opt"] < _method(design, 1, "hinf")["details"]["gamma_opt"]
+
+
+def test_table5_mixed_design_bounds_its_channel_near_its_optimum(design):
+    """Bernstein–Haddad: the mixed controller's channel γ is above that channel's optimum, within
+    its margin; in phase 1 (weights printed in full) of order 1 like the seed's 1.05."""
+    for phase in (1, 2):
+        entry = _method(design, phase, "h2hinf")
+        details = entry["details"]
+        assert details["gamma_opt_channel"] <= entry["gamma"]
+        assert entry["gamma"] <= (1 + details["margin"]) * details["gamma_opt_channel"] * (1 + 1e-6)
+    assert _method(design, 1, "h2hinf")["gamma"] == pytest.approx(TABLE_5[1]["h2hinf"],
+                                                                                     rel=PHASE1_RTOL)
