@@ -579,16 +579,17 @@ def test_junk_on_every_input_topic_in_realtime_leaves_the_rig_running(harness):
 @pytest.mark.parametrize("clients", [50, 1])
 def test_fifty_concurrent_service_calls_are_all_answered(harness, clients):
     """issue 19: on the default keep-last-10 service QoS only 10–11 of 50 concurrent /uarm/reset
-    calls were ever answered. 50 clients with rclpy's default QoS, or one client with 50 calls in
-    flight on SERVICE_QOS (a default client would drop its own responses beyond 10)."""
+    calls were ever answered. 50 clients, or one client with 50 calls in flight, all on SERVICE_QOS
+    (keep-all). Clients on rclpy's default QoS are not used: every client of a service reads every
+    response on the shared reply topic into its own keep-last-10 history, so with 50 calls in flight
+    a default client can lose its own response (measured here, quiet: 38 and 15 of 50 answered in 2
+    of 8 rounds, 50 in the others; keep-all clients 50 in all 8) -- the client's QoS, not the
+    server's queue (docs/reliability.md)."""
     from uarm_control.nodes.common import SERVICE_QOS
 
     harness.add(PlantNode(context=harness.context, parameter_overrides=overrides(EXPERIMENT_PLANT)))
     caller = harness.add(Node("caller", context=harness.context))
-    if clients == 1:
-        pool = [caller.create_client(Trigger, RESET_SERVICE, qos_profile=SERVICE_QOS)]
-    else:
-        pool = [caller.create_client(Trigger, RESET_SERVICE) for _ in range(clients)]
+    pool = [caller.create_client(Trigger, RESET_SERVICE, qos_profile=SERVICE_QOS) for _ in range(clients)]
     assert all(c.wait_for_service(timeout_sec=20) for c in pool)
     # one call each first: a client's response route may still be in discovery when wait_for_service
     # returns (rmw's race, not the server's queue; seen here: 42 of 50 right after discovery)
