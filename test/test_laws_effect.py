@@ -9,6 +9,10 @@ the references the law itself published, and computed torque (seed 000, eqs. 3�
 first-principles Lagrangian of ``reference_dynamics`` with Table 1 typed again. A law whose robust
 term is dropped, scaled, delayed, sign-flipped or fed another error fails here, as does a computed
 torque with another partition.
+
+And the laws' scores differ as their designs say: on the ideal rig each law's tracking error under
+τd1 and τd2, relative to computed torque alone, is the ratio its controller gives in the linear loop
+it was designed for (simulated here from the design file).
 """
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ import pytest
 from reference_dynamics import uarm2_reference
 
 from uarm_control.contract import COMPUTED_TORQUE, H2, H2HINF, HINF, MU
-from uarm_control.experiment import build_experiment, run_loop
+from uarm_control.experiment import build_experiment, run_loop, run_without_ros
 from uarm_control.harness.config import experiment_parameters
 from uarm_control.laws.apa import Stage
 
@@ -162,3 +166,60 @@ def test_computed_torque_alone_is_recomputed_with_no_robust_term(design, design_
     assert skipped == 3
     assert np.abs(got - expected).max() < TORQUE_ATOL
 
+
+
+# -- the laws' scores differ as their designs say -----------------------------------------------------------
+#: Seed 000, eqs. 26–27, typed again (onsets t_d1 = 0.25 s, t_d2 = 1 s, μ = 0.3; docs/assumptions.md
+#: C9), applied to joint 1 during phase 1 (the first 2 s).
+TAU_D = {"td1": lambda t: 0.5 * np.exp(-3 * (t - 0.25)) * np.sin(4 * np.pi * (t - 0.25)) if t >= 0.25 else 0.0,
+         "td2": lambda t: 0.3 * np.exp(-(t - 1.0) ** 2 / (2 * 0.3 ** 2)) * np.sin(0.8 * np.pi * (t - 1.0))}
+DISTURBED_FOR = 2.0
+#: Agreement of a measured L2 ratio with the linear prediction: the disturbance reaches joint 2's
+#: acceleration through 1 / (M12 − M11 M22 / M21), which varies by a few % along the trajectory and
+#: cancels in the ratio only to first order (2.0 % the largest difference seen here, the mixed design).
+RATIO_RTOL = 0.03
+
+
+def _predicted_rms(design: dict, law: str, profile: str) -> float:
+    """RMS of phase 1's tracking error under ``profile`` by the design's own linear loop: computed
+    torque leaves ë + K_v ė + K_p e = −v − d (d: the disturbance's share of joint 2's acceleration,
+    a constant factor that cancels in a ratio), v = −(C x + D e) from the design file's raw matrices,
+    exact zero-order hold at the design's period."""
+    kp, kv = (float(g[0]) for g in _phase_gains(design, 1))
+    robust = RawController(design, 1, law) if law != COMPUTED_TORQUE else None
+    e = ed = 0.0
+    errors = []
+    for k in range(int(round(DISTURBED_FOR / PERIOD))):
+        v = float(robust.v(np.array([e]))[0]) if robust else 0.0
+        a = -kv * ed - kp * e - v - TAU_D[profile](k * PERIOD)
+        e, ed = e + ed * PERIOD + 0.5 * a * PERIOD ** 2, ed + a * PERIOD
+        errors.append(e)
+    return float(np.sqrt(np.mean(np.square(errors))))
+
+
+def _measured_rms(law: str, profile: str, design_file) -> float:
+    """RMS tracking error over the disturbed phase 1 of the ROS-free experiment on the ideal rig
+    (the model the designs assume: computed torque exact, no friction, delay or noise), computed
+    here (phase 2 adds about 0.002° on this rig whatever the disturbance)."""
+    run = run_without_ros(experiment_parameters(law, profile, str(design_file), rig="ideal"), DISTURBED_FOR)
+    error = np.nan_to_num(run.reference - run.position)[1:]
+    return float(np.sqrt(np.mean(np.square(error).sum(axis=1))))
+
+
+@pytest.fixture(scope="module")
+def ideal_rms(design_file) -> dict[tuple[str, str], float]:
+    return {(law, profile): _measured_rms(law, profile, design_file)
+            for law in (COMPUTED_TORQUE, *ROBUST_LAWS) for profile in TAU_D}
+
+
+@pytest.mark.parametrize("profile", sorted(TAU_D))
+@pytest.mark.parametrize("law", ROBUST_LAWS)
+def test_each_laws_error_against_computed_torques_is_what_its_design_predicts(law, profile, design, ideal_rms):
+    """issue 25.1: the laws' scores differ as their designs say. On the ideal rig each law's L2
+    relative to computed torque alone equals the ratio its designed controller gives in the linear
+    loop it was designed for, computed here from the design file (e.g. under τd2 H2's design
+    predicts 1.05: worse than computed torque, as measured; the mixed design about 0.19)."""
+    predicted = _predicted_rms(design, law, profile) / _predicted_rms(design, COMPUTED_TORQUE, profile)
+    measured = ideal_rms[law, profile] / ideal_rms[COMPUTED_TORQUE, profile]
+    assert measured == pytest.approx(predicted, rel=RATIO_RTOL)
+    assert abs(predicted - 1.0) > 0.04  # every law's design moves the error by more than the tolerance
