@@ -96,3 +96,24 @@ def test_a_faulted_run_is_reported_at_once_in_one_line_and_the_study_says_what_f
     assert study(["--output", str(out), "--laws", "ct", "--disturbances", "none", "--no-figures", "--no-progress",
                   "--rig", "default", "--design-file", str(design_file)]) == 0
     assert json.loads((out / "results.json").read_text())["runs"][0]["complete"] is True
+
+
+def test_study_jobs_and_storage_do_not_change_a_result(tmp_path, design_file):
+    """README: ``--jobs`` runs the study's runs side by side, each on its own ROS domain, and
+    ``--storage mcap`` records MCAP instead of SQLite; neither changes a score. The same two runs
+    one at a time into SQLite and two at a time into MCAP give the same E_τ and L2 to the last bit,
+    and the MCAP bags are MCAP files that ``score`` reads back to the same numbers."""
+    common = ["--laws", "ct", "hinf", "--disturbances", "td1", "--no-figures", "--no-progress",
+              "--design-file", str(design_file)]
+    assert study(["--output", str(tmp_path / "one"), "--jobs", "1", *common]) == 0
+    assert study(["--output", str(tmp_path / "two"), "--jobs", "2", "--storage", "mcap", *common]) == 0
+    one, two = (json.loads((tmp_path / name / "results.json").read_text()) for name in ("one", "two"))
+    keys = ("controller", "disturbance", "E_tau", "L2_deg", "complete")
+    assert [{k: s[k] for k in keys} for s in one["scores"]] == [{k: s[k] for k in keys} for s in two["scores"]]
+    assert all(s["complete"] for s in two["scores"]) and len(two["scores"]) == 2
+    for score in two["scores"]:
+        bag = tmp_path / "two" / "bags" / f"{score['controller']}_td1"
+        assert list(bag.glob("*.mcap")) and not list(bag.glob("*.db3"))
+        again = score_run(load_run(bag))
+        assert (again.E_tau, again.L2_deg) == (score["E_tau"], score["L2_deg"])
+    assert list((tmp_path / "one" / "bags" / "ct_td1").glob("*.db3"))

@@ -6,7 +6,10 @@ machine takes, up to the timeout); what is asserted is in plant time or in count
 from __future__ import annotations
 
 import configparser
+import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 from xml.etree import ElementTree
@@ -183,3 +186,18 @@ def test_the_package_layout_of_the_contract():
     for entry in ('("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"])',
                   '(f"share/{PACKAGE}", ["package.xml"])'):
         assert entry in setup, entry
+
+
+# -- pd_demo -----------------------------------------------------------------------------------------
+def test_pd_demo_holds_joint_2_by_its_brake_and_reaches_the_targets(domain_id):
+    """README: ``pd_demo`` (``python3 run.py demo``) runs the plant and a PD client in lockstep with
+    joint 2 braked: joints 1 and 3 reach seed 000's targets within 1°, joint 2 does not move, and
+    the plant takes exactly ``duration × rate`` steps of PD control."""
+    done = subprocess.run([str(Path(sys.executable).parent / "pd_demo"), "--duration", "2", "--ideal",
+                           "--domain-id", str(domain_id)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout[: done.stdout.rindex("}") + 1])
+    assert summary["lockstep_steps"] == 2000
+    assert summary["joint2_held_deg"] == 0.0
+    assert max(abs(v) for v in summary["errors_deg"].values()) < 1.0
+    assert "demo ok: joints 1 and 3 reached their targets within 1 deg" in done.stdout
