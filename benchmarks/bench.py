@@ -309,7 +309,8 @@ def section_synthesis(workdir: Path, repeats: int) -> dict[str, Any]:
     return {"all_syntheses_s": _summary(totals, 2),
             "per_method_s": {k: round(_median(v), 3) for k, v in per_method.items()},
             "mu_per_iteration_s": {k: round(_median(v), 3) for k, v in mu_iterations.items()},
-            "note": "synthesis + digital controller (reduction, discretization, sampled-data checks); LMI cross-check off"}
+            "note": "synthesis + digital controller (reduction, discretization, sampled-data checks); "
+                    "LMI cross-check off"}
 
 
 # -- study ------------------------------------------------------------------------------------------

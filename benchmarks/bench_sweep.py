@@ -33,7 +33,6 @@ def main() -> None:
     args = p.parse_args()
 
     import dask
-
     from bench import machine
 
     from uarm_control.campaign.sweep import SweepOptions, make_design_text, nominal_nodes, run_sweep, sweep_run

@@ -7,7 +7,7 @@ import tempfile
 from pathlib import Path
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def seed004_design() -> tuple[dict, tuple[list[dict], dict], str]:
     """``(problem (14)'s designs, problem (22)'s (attempts, designs), path of the design file at 1 ms)``."""
     from uarm_control.contract import LMI_HINF

@@ -10,8 +10,8 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 CACHE_ENV = "UARM_TEST_SHARED_DIR"
 _local: list[Path] = []

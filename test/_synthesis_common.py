@@ -22,7 +22,7 @@ def design_path() -> Path:
     return shared_file("design/design.json", _design)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def design_run() -> tuple[dict, str]:
     """``(content, path)`` of :func:`design_path`."""
     path = design_path()

@@ -16,11 +16,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Iterator
 
 import pytest
-
 from _shared import CACHE_ENV
 
 from uarm_control import kernels

@@ -94,7 +94,8 @@ def test_calibrate_bags_recovers_hidden_friction_delay_and_noise(hidden_bags, tm
         cells = {c["metric"]: c for c in bag["targets"]}
         assert set(cells) == {"noise_rad[0]", "noise_rad[1]", "noise_rad[2]", "E_tau", "L2_deg"}
         assert all(cells[f"noise_rad[{j}]"]["ratio"] == pytest.approx(1.0, rel=0.25) for j in range(3))
-        assert cells["E_tau"]["ratio"] == pytest.approx(1.0, rel=0.1) and cells["L2_deg"]["ratio"] == pytest.approx(1.0, rel=0.25)
+        assert (cells["E_tau"]["ratio"] == pytest.approx(1.0, rel=0.1)
+                and cells["L2_deg"]["ratio"] == pytest.approx(1.0, rel=0.25))
     # the fitted file is a plant params file: the rig it describes runs
     run = run_without_ros(ExperimentParameters(plant=fitted))
     assert np.all(np.isfinite(run.position))

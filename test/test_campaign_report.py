@@ -17,7 +17,8 @@ PROFILES = ("none", "td1")
 def record(sample, law, disturbance, E_tau, L2_sq_deg, params):
     faulted = E_tau is None
     return {"sample": sample, "law": law, "disturbance": disturbance, "params": params,
-            "E_tau": E_tau, "L2_deg": None if faulted else math.sqrt(L2_sq_deg), "L2_sq_deg": None if faulted else L2_sq_deg,
+            "E_tau": E_tau, "L2_deg": None if faulted else math.sqrt(L2_sq_deg),
+            "L2_sq_deg": None if faulted else L2_sq_deg,
             "final_error_deg": [0.0, 0.1, 0.0], "failed": faulted, "failure": "fault: plant died" if faulted else "",
             "worker": "tcp://127.0.0.1:2", "wall_s": 2.5}
 
@@ -26,7 +27,8 @@ def campaign(samples=6, faulted=((1, "mu", "td1"), (4, "h2", "none"))):
     rng = np.random.default_rng(4)
     runs = []
     for i in range(samples):
-        params = {"payload_mass": float(rng.uniform(0.3, 0.6)), "friction_coulomb": [float(v) for v in rng.uniform(0, 0.1, 3)],
+        params = {"payload_mass": float(rng.uniform(0.3, 0.6)),
+                  "friction_coulomb": [float(v) for v in rng.uniform(0, 0.1, 3)],
                   "command_delay": 2, "noise_seed": int(rng.integers(0, 10**6))}
         for law in LAWS:
             for d in PROFILES:

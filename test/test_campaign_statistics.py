@@ -19,7 +19,8 @@ def record(sample, law, disturbance, E_tau=1.0, L2_sq_deg=1.0, *, params=None, f
     faulted = E_tau is None
     failure = failure or ("fault: controller died" if faulted else "")
     return {"sample": sample, "law": law, "disturbance": disturbance,
-            "params": params if params is not None else {"payload_mass": 0.4 + 0.01 * sample, "noise_seed": 1000 + sample},
+            "params": params if params is not None else {"payload_mass": 0.4 + 0.01 * sample,
+                                                         "noise_seed": 1000 + sample},
             "E_tau": E_tau, "L2_deg": None if faulted or L2_sq_deg is None else math.sqrt(L2_sq_deg),
             "L2_sq_deg": None if faulted else L2_sq_deg, "final_error_deg": [0.0, 0.0, 0.0],
             "failed": bool(failure) if failed is None else failed, "failure": failure,
@@ -37,7 +38,8 @@ def test_summary_statistics_equal_numpys_formulas_and_failures_the_hand_counts()
     rows = st.summary_table(runs)
     row = next(r for r in rows if (r["law"], r["disturbance"]) == ("hinf", "td1"))
     assert row["n"] == 10 and row["n_scored"] == 8
-    for metric, values in (("E_tau", e_tau), ("L2_sq_deg", l2_sq), ("L2_deg", [None if v is None else math.sqrt(v) for v in l2_sq])):
+    for metric, values in (("E_tau", e_tau), ("L2_sq_deg", l2_sq),
+                           ("L2_deg", [None if v is None else math.sqrt(v) for v in l2_sq])):
         x = np.array([v for v in values if v is not None])
         s = row[metric]
         assert s["n"] == 8
@@ -157,7 +159,8 @@ def test_claim_1_survives_and_claim_4_fails_on_runs_made_so():
     rng = np.random.default_rng(5)
     e_level = {"hinf": 1.0, "mu": 1.6, "h2hinf": 2.0, "h2": 2.5}   # H∞ clearly least torque
     l2_level = {"h2": 1.0, "hinf": 4.0, "h2hinf": 5.0, "mu": 6.0}  # H2 clearly best, not worst
-    runs = [record(i, law, d, e_level[law] * math.exp(rng.normal(0, 0.05)), l2_level[law] * math.exp(rng.normal(0, 0.05)))
+    runs = [record(i, law, d, e_level[law] * math.exp(rng.normal(0, 0.05)),
+                   l2_level[law] * math.exp(rng.normal(0, 0.05)))
             for i in range(12) for law in ROBUST for d in PROFILES]
     results = {r.claim.id: r for r in st.evaluate_claims(runs)}
     c1, c4 = results["C1"], results["C4"]
@@ -172,7 +175,8 @@ def test_a_claim_whose_laws_are_absent_is_not_tested_and_a_partial_one_tests_wha
     runs = [record(i, law, d, 1.0 + i) for i in range(4) for law in ("ct", "hinf") for d in PROFILES]
     results = {r.claim.id: r for r in st.evaluate_claims(runs)}
     assert all(r.verdict == st.NOT_TESTED and r.m == 0 for r in results.values())
-    runs = [record(i, law, "none", value * (1 + 0.01 * i)) for i in range(6) for law, value in (("hinf", 1.0), ("h2", 2.0))]
+    runs = [record(i, law, "none", value * (1 + 0.01 * i))
+            for i in range(6) for law, value in (("hinf", 1.0), ("h2", 2.0))]
     c1 = st.evaluate_claim(runs, st.CLAIMS[0])
     assert c1.m == 1 and c1.verdict == st.SURVIVES and c1.confidence == pytest.approx(0.95)
     assert len(c1.untested) == 8 and ("hinf", "mu", "td2") in c1.untested

@@ -36,7 +36,8 @@ OWNERS = {PACKAGE / "contract.py", PACKAGE / "seed000.py"}
 def _docstring_nodes(tree: ast.AST) -> set[int]:
     """Strings that stand alone as statements: module, class, function and attribute docstrings."""
     return {id(node.value) for node in ast.walk(tree)
-            if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant) and isinstance(node.value.value, str)}
+            if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)
+            and isinstance(node.value.value, str)}
 
 
 def literal_spellings(path: Path) -> list[tuple[int, str]]:
@@ -59,7 +60,8 @@ def literal_spellings(path: Path) -> list[tuple[int, str]]:
 
 def test_the_literal_check_finds_what_it_should():
     sample = ROOT / "test" / "_literal_sample.py"
-    sample.write_text('"""/joint_states in a docstring is fine."""\nA = "/joint_states"\nB = f"on {A} and /uarm/joint2/brake"\n'
+    sample.write_text('"""/joint_states in a docstring is fine."""\nA = "/joint_states"\n'
+                      'B = f"on {A} and /uarm/joint2/brake"\n'
                       'C = "none"\nD = "nonetheless /joint_states_x"\nE = "none"  # not a contract name: the word\n')
     try:
         assert [line for line, _ in literal_spellings(sample)] == [2, 3, 4]

@@ -33,7 +33,8 @@ def test_node_defaults_equal_the_shipped_params_files_but_for_the_braked_joint()
     plant, controller, disturbance = ExperimentParameters().complete()
     for key, value in shipped(PLANT_NODE, "plant.yaml").items():
         expected = "" if key == "brakes_engaged" else value
-        assert plant[key] == pytest.approx(expected) if isinstance(value, (float, list)) else plant[key] == expected, key
+        assert (plant[key] == pytest.approx(expected) if isinstance(value, (float, list))
+                else plant[key] == expected), key
     for key, value in shipped(CONTROLLER_NODE, "controller.yaml").items():
         assert controller[key] == value, key
     for key, value in shipped(DISTURBANCE_NODE, "disturbance.yaml").items():

@@ -45,7 +45,8 @@ def test_the_scores_are_those_of_the_bags(results):
         run = load_run(record["bag"])
         e, dt = (run.reference - run.position)[1:], np.diff(run.stamps_ns) * 1e-9
         n = e.shape[1]
-        assert record["rms_error_rad"] == pytest.approx(np.sqrt(np.sum((e ** 2).sum(1) * dt) / (n * dt.sum())), rel=1e-12)
+        assert record["rms_error_rad"] == pytest.approx(np.sqrt(np.sum((e ** 2).sum(1) * dt) / (n * dt.sum())),
+                                                        rel=1e-12)
         assert record["max_abs_error_rad"] == pytest.approx(np.abs(e).max(), rel=1e-12)
         assert record["peak_torque"] == pytest.approx(np.abs(run.effort[1:]).max(), rel=1e-12)
         assert record["E_tau"] == pytest.approx(np.sum(np.abs(run.effort[1:]).sum(1) * dt), rel=1e-12)

@@ -19,7 +19,8 @@ from uarm_control.harness.seed004 import STATIONARY_WINDOW_S, seed004_parameters
 from uarm_control.laws.disturbances import steps_and_chirps
 from uarm_control.scoring import load_run
 
-#: Module-scoped fixtures: every test of this file on one pytest-xdist worker (with the other seed-004 files: one design).
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker
+#: (with the other seed-004 files: one design).
 pytestmark = pytest.mark.xdist_group("seed004")
 
 P = seed004.TABLE_1
@@ -92,7 +93,7 @@ def test_the_recorded_run_is_the_ros_free_experiment_bit_for_bit(study_dir):
 
 
 def test_the_nonlinear_runs_stay_bounded_and_visit_every_spring_segment(results, study_dir):
-    for (problem, method), record in _runs(results).items():
+    for (_problem, _method), record in _runs(results).items():
         assert record["finite"] and record["duration_s"] == pytest.approx(seed004.FIG7_DURATION, abs=2e-3)
         assert record["peak_torque"] <= seed004.TORQUE_LIMIT + 1e-12
         assert record["max_abs_arm_rad"] < 2 * np.pi, record

@@ -90,7 +90,7 @@ def recompute(rows: list[tuple], design: dict, law: str) -> tuple[np.ndarray, np
     gains = {phase: _phase_gains(design, phase) for phase in (1, 2)}
     robust = {phase: RawController(design, phase, law) for phase in (1, 2)} if law != COMPUTED_TORQUE else {}
     got, expected, skipped = [], [], 0
-    for k, (t, q, qd, out, stage) in enumerate(rows):
+    for k, (_t, q, qd, out, stage) in enumerate(rows):
         nxt = rows[k + 1] if k + 1 < len(rows) else None
         if stage is Stage.PHASE2 and rows[k - 1][4] is Stage.RELEASE3 and law in robust:
             robust[2].x[:] = 0.0  # phase 2's controller starts from zero state (seed 000, "Experimental Results")

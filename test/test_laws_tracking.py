@@ -46,7 +46,8 @@ def test_an_unstable_reference_model_is_refused():
 
 
 def _random_state(n):
-    return RNG.uniform(-2, 2, n), RNG.uniform(-1, 1, n), RNG.uniform(-2, 2, n), RNG.uniform(-1, 1, n), RNG.uniform(-1, 1, n)
+    return (RNG.uniform(-2, 2, n), RNG.uniform(-1, 1, n), RNG.uniform(-2, 2, n), RNG.uniform(-1, 1, n),
+            RNG.uniform(-1, 1, n))
 
 
 @pytest.mark.parametrize("model_name", ["chen2link", "uarm2"])
@@ -104,7 +105,8 @@ def test_the_tracking_experiment_reports_its_phases():
     experiment = TrackingExperiment(model, law, lambda q0, qd0: QuinticMove(q0, [0.5, 0.5], 1.0, qd0), 2.0)
     assert experiment.phase == Phase.IDLE and experiment.brake_joints == ()
     out = experiment.step(10.0, [0.0, 0.0], [0.0, 0.0])  # starts here: its t = 0
-    assert out.phase == Phase.PHASE1 and out.reference_joints == ("joint1", "joint2") and out.reference_position == [0.0, 0.0]
+    assert (out.phase == Phase.PHASE1 and out.reference_joints == ("joint1", "joint2")
+            and out.reference_position == [0.0, 0.0])
     assert experiment.step(10.5, [0.2, 0.2], [0.0, 0.0]).reference_position == pytest.approx([0.25, 0.25])
     assert experiment.step(12.0, [0.5, 0.5], [0.0, 0.0]).phase == Phase.DONE
 

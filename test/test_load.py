@@ -41,7 +41,8 @@ def short_config(folder: Path) -> Path:
     (folder / "controller.yaml").write_text(text)
     disturbance = (folder / "disturbance.yaml").read_text()  # acting in phase 1, as in the seed
     line = next(line for line in disturbance.splitlines() if line.strip().startswith("active_until:"))
-    (folder / "disturbance.yaml").write_text(disturbance.replace(line, f"    active_until: {SHORT_SCHEDULE['switch_time']}"))
+    (folder / "disturbance.yaml").write_text(
+        disturbance.replace(line, f"    active_until: {SHORT_SCHEDULE['switch_time']}"))
     return folder
 
 

@@ -104,7 +104,8 @@ def test_every_law_reaches_the_targets_with_the_brakes_respected(domain_id, desi
     # clean rig's 0.002 N·m holds joint 3 while a slow integrator winds up: h2 ends 0.575 deg short
     assert np.abs(final_error).max() < 0.6, final_error
     phase1 = [k for k, s in enumerate(stamps) if s in c.references and list(c.references[s].name) == ["joint2"]]
-    phase2 = [k for k, s in enumerate(stamps) if s in c.references and list(c.references[s].name) == ["joint1", "joint3"]]
+    phase2 = [k for k, s in enumerate(stamps)
+              if s in c.references and list(c.references[s].name) == ["joint1", "joint3"]]
     assert len(phase1) > 1900 and len(phase2) > 2900
     assert np.all(q[phase1, 2] == q[0, 2])         # joint 3 motionless through phase 1
     assert np.all(q[phase2, 1] == q[phase2[0], 1])  # joint 2 motionless through phase 2
@@ -261,7 +262,7 @@ def test_a_plain_rclpy_client_drives_the_controller_with_its_own_message_layout(
         q = dict(zip(joints, rng.uniform(-0.2, 0.2, len(joints))))
         qd = dict(zip(joints, rng.uniform(-1.0, 1.0, len(joints))))
         plant.publish_state(stamp, q, qd)
-        assert harness.spin_until(lambda: stamp in plant.commands), f"no answer to state {k}"
+        assert harness.spin_until(lambda stamp=stamp: stamp in plant.commands), f"no answer to state {k}"
         output = expected.step(stamp * 1e-9, [q[j] for j in joints], [qd[j] for j in joints])
         for request in output.brake_requests:  # the node's calls are answered success too
             expected.confirm(request.joint, True, "")
@@ -271,7 +272,7 @@ def test_a_plain_rclpy_client_drives_the_controller_with_its_own_message_layout(
             want[PlainPlant.NAMES.index(joint)] = torque
         assert list(command.data) == want  # bit for bit, in the client's joint order
         assert command.layout.dim[0].size == len(PlainPlant.NAMES)
-        assert harness.spin_until(lambda: stamp in plant.references)
+        assert harness.spin_until(lambda stamp=stamp: stamp in plant.references)
         reference = plant.references[stamp]
         assert tuple(reference.name) == output.reference_joints
         assert list(reference.position) == list(output.reference_position)

@@ -179,7 +179,7 @@ def test_malformed_commands_rejected_with_logged_error(harness):
     assert harness.spin_until(lambda: pub.get_subscription_count() > 0 and states, 10)
     for count, bad in enumerate(([0.1, 0.2], [0.1, 0.2, 0.3, 0.4], [math.nan, 0.0, 0.0], [0.0, 0.0, math.inf]), 1):
         pub.publish(Float64MultiArray(data=bad))  # one at a time: commands keep only the newest (depth 1)
-        assert harness.spin_until(lambda: plant.rejected_messages == count, 10)
+        assert harness.spin_until(lambda count=count: plant.rejected_messages == count, 10)
     assert harness.spin_until(lambda: watcher.errors_from("uarm_plant"), 10)
     assert "rejected message on /effort_controller/commands" in watcher.errors_from("uarm_plant")[0]
     assert plant.steps_taken == 0 and plant.sim.step_index == 0

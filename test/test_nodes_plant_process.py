@@ -56,7 +56,8 @@ def test_plant_sim_process_answers_every_topic_and_service(domain_id, harness):
         assert harness.spin_until(lambda: len(probe.states) > 100 and clocks, 30), "no lockstep progress"
         first, last = probe.states[0], probe.states[-1]
         assert list(first.name) == ["joint1", "joint2", "joint3"]
-        assert ns_from_stamp(last.header.stamp) - ns_from_stamp(first.header.stamp) == 1_000_000 * (len(probe.states) - 1)
+        assert (ns_from_stamp(last.header.stamp) - ns_from_stamp(first.header.stamp)
+                == 1_000_000 * (len(probe.states) - 1))
         assert last.effort[1] == 0.0 and last.effort[0] == 0.2  # APA: joint 2 passive
         assert last.position[2] == 0.0  # joint 3 braked by the config file
         assert {ns_from_stamp(c.clock) for c in clocks} <= {ns_from_stamp(s.header.stamp) for s in probe.states}

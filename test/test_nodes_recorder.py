@@ -123,7 +123,8 @@ def test_in_process_recorder_stamps_and_passes_bytes_through(harness, tmp_path):
             target = recorder.received + 1
             publisher.publish(msg)
             expected.append((topic, stamp, msg))
-            assert harness.spin_until(lambda: recorder.received >= target, 10), f"{topic} #{k} not received"
+            assert harness.spin_until(lambda target=target: recorder.received >= target, 10), (
+                f"{topic} #{k} not received")
     bad = Float64MultiArray(data=[0.3, 0.0, 0.0])
     bad.layout.dim = [MultiArrayDimension(label=ARRAY_STAMP_PREFIX + "soon", size=3, stride=3)]
     target = recorder.received + 1

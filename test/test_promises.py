@@ -7,14 +7,12 @@ from __future__ import annotations
 
 import configparser
 import json
-import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 from xml.etree import ElementTree
 
-import numpy as np
 import pytest
 from rclpy.node import Node
 from ros_helpers import LockstepProbe
@@ -160,9 +158,10 @@ def test_uarm_network_open_and_a_users_own_fast_dds_profile():
         root = ElementTree.parse(ROOT / "uarm_control" / name).getroot()
         discovery = root.find(".//dds:participant/dds:rtps/dds:builtin/dds:discovery_config", ns)
 
-        def seconds(tag):
+        def seconds(tag, discovery=discovery):
             element = discovery.find(f"dds:{tag}", ns)
-            return int(element.findtext("dds:sec", namespaces=ns)) + int(element.findtext("dds:nanosec", namespaces=ns)) * 1e-9
+            return (int(element.findtext("dds:sec", namespaces=ns))
+                    + int(element.findtext("dds:nanosec", namespaces=ns)) * 1e-9)
         assert (seconds("leaseDuration"), seconds("leaseAnnouncement")) == (2.0, 0.5), name
         assert root.find(".//dds:participant", ns).get("is_default_profile") == "true", name
     local = ElementTree.parse(ROOT / "uarm_control" / "fastdds_localhost.xml").getroot()

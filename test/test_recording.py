@@ -17,10 +17,10 @@ from rosbags.rosbag2 import Reader
 
 from uarm_control import contract
 from uarm_control.recording import (
-    BackgroundRecorder,
     CONTRACT_TOPICS,
     STATE_KEY,
     WORK_DIR,
+    BackgroundRecorder,
     BagRecorder,
     MalformedMessage,
     RecordingError,
@@ -265,12 +265,14 @@ def test_plant_time_base(tmp_path):
     assert recorder.record("/uarm/controller/phase", latched) is None  # no plant time yet: held
     assert recorder.record("/joint_states", joint_state(5_000_000, NAMES, [0.0] * 3, None, [0.0] * 3)) == 5_000_000
     assert recorder.record("/effort_controller/commands", float_array([0.1, 0, 0])) == 5_000_000
-    assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0], contract.ARRAY_STAMP_PREFIX + "5000000")) == 5_000_000
+    assert recorder.record(contract.DISTURBANCE,
+                           float_array([0.5, 0, 0], contract.ARRAY_STAMP_PREFIX + "5000000")) == 5_000_000
     assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0])) == 5_000_000  # unstamped: latest
     assert recorder.record("/clock", clock(6_000_000)) == 6_000_000
     assert recorder.record("/uarm/controller/reference", joint_state(4_000_000, ["joint2"], [0.1])) == 4_000_000
     # malformed content never raises: the latest plant time, counted
-    assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0], contract.ARRAY_STAMP_PREFIX + "later")) == 6_000_000
+    assert recorder.record(contract.DISTURBANCE,
+                           float_array([0.5, 0, 0], contract.ARRAY_STAMP_PREFIX + "later")) == 6_000_000
     assert recorder.record("/joint_states", b"\x00\x01\x00\x00") == 6_000_000
     summary = recorder.close()
     assert summary.stamp_fallbacks == 2 and summary.message_count == 9

@@ -3,12 +3,10 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import signal
 import stat
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -42,7 +40,6 @@ from uarm_control.nodes.common import (
     INPUT_QOS,
     LATCHED_QOS,
     RELIABLE_QOS,
-    make_executor,
     ns_from_stamp,
     stamped_array,
 )
@@ -386,7 +383,8 @@ def test_an_unstable_design_controller_is_refused(tmp_path, domain_id):
     K["A"] = (4.0 * np.eye(len(K["A"]))).tolist()  # spectral radius 4
     path.write_text(json.dumps(data))
     done = subprocess.run([_script("controller"), "--ros-args", "-p", "law:=hinf", "-p", f"design_file:={path}"],
-                          env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)), capture_output=True, text=True, timeout=60)
+                          env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)), capture_output=True, text=True,
+                          timeout=60)
     assert done.returncode == 2 and "does not stabilize" in done.stderr and "Traceback" not in done.stderr
 
 
@@ -411,7 +409,8 @@ def test_killing_the_plant_faults_the_controller_and_killing_the_controller_trip
                                     "-p", "mode:=realtime")
                 controller = nodes.start("controller", "-p", "state_timeout:=0.5")
                 # the phase topic is latched with depth 1: a late discovery sees only the current phase
-                assert harness.spin_until(lambda: bool({1, 2} & set(phases)), 60), (victim, phases, _logs(tmp_path / victim))
+                assert harness.spin_until(lambda: bool({1, 2} & set(phases)), 60), (
+                    victim, phases, _logs(tmp_path / victim))
                 harness.spin_for(0.2)
                 assert phases[-1] in (1, 2), phases  # mid-run: after phase 3 there is nothing to supervise
                 killed = time.monotonic()
@@ -421,7 +420,8 @@ def test_killing_the_plant_faults_the_controller_and_killing_the_controller_trip
                     assert time.monotonic() - killed < 3.0
                 else:
                     log = tmp_path / victim / "plant_sim.log"
-                    assert harness.spin_until(lambda: "no command for" in log.read_text(), 10), _logs(tmp_path / victim)
+                    assert harness.spin_until(lambda log=log: "no command for" in log.read_text(), 10), (
+                        _logs(tmp_path / victim))
                     assert time.monotonic() - killed < 3.0
     finally:
         harness.close()

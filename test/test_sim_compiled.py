@@ -116,7 +116,7 @@ def test_the_encoder_noise_is_the_same_seeded_sequence():
 
 def test_an_emergency_stop_happens_at_the_same_period_with_the_same_cause():
     python, compiled = _pair(dict(ideal=True, max_velocity=3.0), configuration="AAA")
-    for k in range(400):
+    for _ in range(400):
         python.step([2.0, -1.5, 1.0])
         compiled.step([2.0, -1.5, 1.0])
         assert _compare(python, compiled) <= TOLERANCE

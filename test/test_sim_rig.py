@@ -32,7 +32,7 @@ def test_fixed_step_matches_adaptive_integration_within_1e6_rad():
     for k in range(1000):
         tau = driven(k * sim.period)
         sim.step(tau)
-        sol = solve_ivp(lambda t, s: np.r_[s[3:], sim.model.forward_dynamics(s[:3], s[3:], tau)],
+        sol = solve_ivp(lambda t, s, tau=tau: np.r_[s[3:], sim.model.forward_dynamics(s[:3], s[3:], tau)],
                         (0.0, sim.period), x, method="DOP853", rtol=1e-12, atol=1e-13)
         x = sol.y[:, -1]
     assert np.abs(sim.q - x[:3]).max() < 1e-6

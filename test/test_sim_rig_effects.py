@@ -81,9 +81,11 @@ def test_stribeck_curve_falls_from_static_to_coulomb():
 def test_the_passive_joint_has_friction_too():
     """Joint 1 swings passive joint 2 through the coupling; with a static level on joint 2 larger than
     the coupling torque, joint 2 does not move relative to link 1."""
-    sticky = RigSimulator(RigConfig(**{**SINGLE, "friction_coulomb": (0.0, 0.5, 0.0), "friction_static": (0.0, 0.5, 0.0)}),
+    sticky = RigSimulator(RigConfig(**{**SINGLE, "friction_coulomb": (0.0, 0.5, 0.0),
+                                       "friction_static": (0.0, 0.5, 0.0)}),
                           configuration="APA", brakes_engaged=["joint3"])
-    loose = RigSimulator(RigConfig(**{**SINGLE, "friction_coulomb": (0.0,)}), configuration="APA", brakes_engaged=["joint3"])
+    loose = RigSimulator(RigConfig(**{**SINGLE, "friction_coulomb": (0.0,)}), configuration="APA",
+                         brakes_engaged=["joint3"])
     for sim in (sticky, loose):
         for _ in range(300):
             sim.advance([0.2, 0.0, 0.0])
@@ -125,7 +127,8 @@ def test_the_torque_lag_is_first_order_with_its_time_constant():
 
 
 def test_the_deadzone_removes_its_width():
-    assert deadzone(0.05, 0.1) == 0.0 and deadzone(0.3, 0.1) == pytest.approx(0.2) and deadzone(-0.3, 0.1) == pytest.approx(-0.2)
+    assert (deadzone(0.05, 0.1) == 0.0 and deadzone(0.3, 0.1) == pytest.approx(0.2)
+            and deadzone(-0.3, 0.1) == pytest.approx(-0.2))
     sim = _joint1_only(friction_coulomb=(0.0,), amplifier_deadzone=(0.1,))
     assert sim.step([0.05, 0.0, 0.0]).effort[0] == 0.0 and sim.step([0.5, 0.0, 0.0]).effort[0] == pytest.approx(0.4)
 

@@ -29,7 +29,7 @@ pytestmark = pytest.mark.xdist_group("synthesis_report")
 FAST = ("h2", "hinf", "mu")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _run():
     opts = DesignOptions()
     designs = design_all(opts, methods=FAST)

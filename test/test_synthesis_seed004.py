@@ -23,7 +23,8 @@ from uarm_control.synthesis.seed004 import (
 from uarm_control.synthesis.seed004.lmi import recover_controller
 from uarm_control.synthesis.seed004.ssv import mixed_mu_upper_bound, real_rs_peak
 
-#: Module-scoped fixtures: every test of this file on one pytest-xdist worker (with the other seed-004 files: one design).
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker
+#: (with the other seed-004 files: one design).
 pytestmark = pytest.mark.xdist_group("seed004")
 
 P = seed004.TABLE_1

@@ -7,6 +7,7 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from _seed004_common import seed004_design
 
 from uarm_control import seed004
 from uarm_control.contract import LMI_HINF, LMI_HINF_NOMINAL
@@ -18,9 +19,8 @@ from uarm_control.synthesis.seed004.conditioning import shifted_plant
 from uarm_control.synthesis.seed004.design_file import exported_controller, load_seed004_controller
 from uarm_control.synthesis.seed004.plant import performance_weight
 
-from _seed004_common import seed004_design
-
-#: Module-scoped fixtures: every test of this file on one pytest-xdist worker (with the other seed-004 files: one design).
+#: Module-scoped fixtures: every test of this file on one pytest-xdist worker
+#: (with the other seed-004 files: one design).
 pytestmark = pytest.mark.xdist_group("seed004")
 
 P = seed004.TABLE_1
@@ -168,7 +168,7 @@ def test_the_exported_controller(designs):
     removed; W_I's double pole (the integrator) kept; DC gain exact; sampled loops stable."""
     d14, p22 = designs
     w = np.logspace(-5, 4, 400)
-    for problem, method, d in _all(designs):
+    for _problem, method, d in _all(designs):
         ex = exported_controller(d.lmi.K_tilde, d.gp.weights.W_I, 1e-3)
         Kr = ex.K
         assert Kr.nx == seed004.PRINTED_CONTROLLER_ORDER and d.K.nx == 9

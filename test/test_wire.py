@@ -36,7 +36,8 @@ from uarm_control.wire import (
 )
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
-JS_TYPE, ARRAY_TYPE, CLOCK_TYPE = "sensor_msgs/msg/JointState", "std_msgs/msg/Float64MultiArray", "rosgraph_msgs/msg/Clock"
+JS_TYPE, ARRAY_TYPE, CLOCK_TYPE = ("sensor_msgs/msg/JointState", "std_msgs/msg/Float64MultiArray",
+                                   "rosgraph_msgs/msg/Clock")
 CASES = 300
 ALPHABET = "abcxyz_019" + "é雪"  # multi-byte UTF-8 too: lengths are in bytes
 
@@ -195,7 +196,8 @@ def test_array_reader_reads_what_rclpy_and_rosbags_write():
     for _ in range(CASES):
         msg = _random_array(rng)
         dims = tuple((d.label, d.size, d.stride) for d in msg.layout.dim)
-        for data in (serialize_message(msg), _rosbags_array(dims, msg.layout.data_offset, list(msg.data), little=False)):
+        for data in (serialize_message(msg),
+                     _rosbags_array(dims, msg.layout.data_offset, list(msg.data), little=False)):
             got = read_float64_array(data)
             assert got.dims == dims and got.data_offset == msg.layout.data_offset
             assert _same_floats(got.data, msg.data)

@@ -14,14 +14,17 @@ with what is given); :func:`build_experiment` makes the rig, law and disturbance
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from typing import Any, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .contract import UARM2, Phase, parameter_defaults
-from .laws.apa import ApaExperiment
+from .laws.apa import ApaExperiment, ApaSchedule
 from .laws.disturbances import GatedDisturbance
+from .laws.output_feedback import OutputFeedbackExperiment
 from .laws.parameters import (
     CONTROLLER_PARAMETERS,
     DISTURBANCE_PARAMETERS,
@@ -61,7 +64,7 @@ class Experiment:
     """The three parts of one run, ready to step."""
 
     sim: RigSimulator
-    controller: ApaExperiment | TrackingExperiment
+    controller: ApaExperiment | TrackingExperiment | OutputFeedbackExperiment
     disturbance: GatedDisturbance
 
 
@@ -78,7 +81,7 @@ def build_experiment(parameters: ExperimentParameters) -> Experiment:
     return Experiment(sim, controller_experiment_from(controller), gated_disturbance_from(disturbance, sim.joint_names))
 
 
-def run_without_ros(parameters: ExperimentParameters, duration: float | None = None) -> "ExperimentRun":
+def run_without_ros(parameters: ExperimentParameters, duration: float | None = None) -> ExperimentRun:
     """:func:`build_experiment` then :func:`run_loop`: the run the nodes make in lockstep, without ROS."""
     parts = build_experiment(parameters)
     return run_loop(parts.sim, parts.controller, parts.disturbance, duration)
@@ -105,8 +108,8 @@ class ExperimentRun:
     final_targets: FloatArray = field(default_factory=lambda: np.zeros(3))
 
 
-def run_loop(sim: RigSimulator, experiment: ApaExperiment | TrackingExperiment,
-            disturbance: Callable[[float], FloatArray] | None = None,
+def run_loop(sim: RigSimulator, experiment: ApaExperiment | TrackingExperiment | OutputFeedbackExperiment,
+            disturbance: Callable[[float], ArrayLike] | None = None,
             duration: float | None = None) -> ExperimentRun:
     """Run ``experiment`` (the APA experiment or a tracking run) on ``sim`` from its current state
     for ``duration`` s of plant time (default: the schedule's ``final_time``); ``disturbance(t)``
@@ -128,8 +131,10 @@ def run_loop(sim: RigSimulator, experiment: ApaExperiment | TrackingExperiment,
                 del pending[joint]
         out = experiment.step(m.time, m.position, m.velocity)
         if out is None:
+            # only the APA experiment's step waits for a brake confirmation (returns None)
+            settle_time = cast(ApaSchedule, experiment.schedule).brake_settle_time
             raise RuntimeError(f"brake confirmation missing at t={m.time:.4f} s: the plant's brake delay "
-                               f"exceeds brake_settle_time ({experiment.schedule.brake_settle_time} s)")
+                               f"exceeds brake_settle_time ({settle_time} s)")
         for request in out.brake_requests:
             pending[request.joint] = request.engage
             sim.request_brake(names.index(request.joint), request.engage)

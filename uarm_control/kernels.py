@@ -33,7 +33,7 @@ import numpy as np
 try:  # numba is a pinned dependency; without it every caller falls back to its Python path
     import numba
 except ImportError as _error:  # pragma: no cover - exercised only on an install without numba
-    numba = None
+    numba = None  # type: ignore[assignment]  # mypy types the name as the module; None marks it missing
     IMPORT_ERROR = f"{type(_error).__name__}: {_error}"
 else:
     IMPORT_ERROR = ""

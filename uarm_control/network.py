@@ -24,8 +24,8 @@ peer leaves the ROS graph within 2 s, which is how a controller tells a dead pla
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping, MutableMapping
 from pathlib import Path
-from typing import Mapping, MutableMapping
 
 __all__ = ["NETWORK_SWITCH", "FASTDDS_PROFILE", "FASTDDS_OPEN_PROFILE", "LOOPBACK", "network_open", "localhost_only"]
 

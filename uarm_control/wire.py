@@ -30,8 +30,9 @@ the joints, finiteness, limits) stays with the nodes and :mod:`uarm_control.sim.
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from functools import lru_cache
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 from .contract import ARRAY_STAMP_PREFIX, parse_array_stamp_label
 

@@ -17,9 +17,10 @@ import math
 import multiprocessing
 import os
 import time
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, TypedDict
 
 import numpy as np
 from scipy.optimize import differential_evolution
@@ -77,7 +78,12 @@ def _population(dims: int, workers: int) -> int:
     return int(math.ceil(size / workers) * workers)
 
 
-def fit_rig(objective: Callable[[Sequence[float]], float], fit: Sequence[FitParameter],
+class _SearchState(TypedDict):
+    generations: int
+    stopped_by: str
+
+
+def fit_rig(objective: Callable[[np.ndarray], float], fit: Sequence[FitParameter],
             base_plant: Mapping[str, Any], options: FitOptions = FitOptions(),
             progress: bool = True) -> FitResult:
     """Minimize ``objective`` over ``fit``'s coordinates; returns the fitted rig and the figures."""
@@ -90,7 +96,7 @@ def fit_rig(objective: Callable[[Sequence[float]], float], fit: Sequence[FitPara
     integrality = np.array([p.scale == "integer" for p in fit])
     bar = Progress(members * (generations + 1) + options.refine_evaluations, enabled=progress)
     t0 = time.perf_counter()
-    state = {"generations": 0, "stopped_by": "evaluation budget"}
+    state: _SearchState = {"generations": 0, "stopped_by": "evaluation budget"}
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # workers: no BLAS oversubscription on few cores
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         def mapper(function, candidates):

@@ -7,9 +7,9 @@ Two kinds of target:
   both indexes (scale-free, so a factor 2 too high weighs as a factor 2 too low);
 - **recorded runs** (:class:`BagObjective`): each bag's law, disturbance and design rerun on the
   candidate; the loss adds per bag the relative RMS misfit of the joint positions and of the
-  efforts over time (both through a 25-ms moving average), and ``ln(σ_ours / σ_bag)²`` of the encoder-noise statistic (the robust
-  RMS of the positions' second differences per joint: a noise realization cannot be
-  matched sample by sample, its level can).
+  efforts over time (both through a 25-ms moving average), and ``ln(σ_ours / σ_bag)²`` of the
+  encoder-noise statistic (the robust RMS of the positions' second differences per joint: a noise
+  realization cannot be matched sample by sample, its level can).
 
 A candidate whose run fails (a parameter that makes no rig, an emergency stop) gets
 :data:`FAILED_LOSS`. Objectives are picklable callables of the optimizer's coordinates.
@@ -17,8 +17,9 @@ A candidate whose run fails (a parameter that makes no rig, an emergency stop) g
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -81,7 +82,8 @@ def smoothed(series: np.ndarray, window: int = SMOOTHING_SAMPLES) -> np.ndarray:
     return np.stack([np.convolve(padded[:, j], kernel, mode="valid") for j in range(x.shape[1])], axis=1)
 
 
-def candidate_plant(base: Mapping[str, Any], fit: Sequence[FitParameter], x: Sequence[float]) -> dict[str, Any]:
+def candidate_plant(base: Mapping[str, Any], fit: Sequence[FitParameter],
+                    x: Sequence[float] | np.ndarray) -> dict[str, Any]:
     """``base`` with the fitted parameters set from the optimizer's coordinates ``x``."""
     plant = {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in base.items()}
     for parameter, coordinate in zip(fit, x):
@@ -115,7 +117,7 @@ class TableObjective:
                             "target": target, "ours": ours, "ratio": ours / target})
         return out
 
-    def __call__(self, x: Sequence[float]) -> float:
+    def __call__(self, x: Sequence[float] | np.ndarray) -> float:
         try:
             cells = self.cells(candidate_plant(self.base_plant, self.fit, x))
         except (ValueError, ArithmeticError, RuntimeError):
@@ -164,7 +166,7 @@ class BagObjective:
     fit: list[FitParameter]
     targets: list[BagTarget]
 
-    def terms(self, plant: Mapping[str, Any]) -> list[dict[str, float]]:
+    def terms(self, plant: Mapping[str, Any]) -> list[dict[str, Any]]:
         """Per bag ``{bag, position, effort, noise}``: the three parts of its loss."""
         out = []
         for target in self.targets:
@@ -178,17 +180,18 @@ class BagObjective:
             ours = noise_statistic(run.position[:m])
             both = (ours > 0) & (target.noise > 0)
             noise = float(np.mean(np.log(ours[both] / target.noise[both]) ** 2)) if both.any() else 0.0
-            record = {"bag": target.bag, "position": position, "effort": effort, "noise": noise,
-                      "targets": [{"metric": f"noise_rad[{j}]", "target": float(t), "ours": float(o),
-                                   "ratio": float(o / t) if t > 0 else None}
-                                  for j, (t, o) in enumerate(zip(target.noise, ours))]}
+            record: dict[str, Any] = {
+                "bag": target.bag, "position": position, "effort": effort, "noise": noise,
+                "targets": [{"metric": f"noise_rad[{j}]", "target": float(t), "ours": float(o),
+                             "ratio": float(o / t) if t > 0 else None}
+                            for j, (t, o) in enumerate(zip(target.noise, ours))]}
             if target.indexes is not None:
                 for metric, t, o in zip(("E_tau", "L2_deg"), target.indexes, run_indexes(run)):
                     record["targets"].append({"metric": metric, "target": t, "ours": o, "ratio": o / t if t else None})
             out.append(record)
         return out
 
-    def __call__(self, x: Sequence[float]) -> float:
+    def __call__(self, x: Sequence[float] | np.ndarray) -> float:
         try:
             terms = self.terms(candidate_plant(self.base_plant, self.fit, x))
         except (ValueError, ArithmeticError, RuntimeError):

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 __all__ = ["BOUNDS", "FitParameter", "parse_fit"]
 
@@ -96,7 +97,8 @@ def parse_fit(spec: str, plant: Mapping[str, Any],
         else:
             current += ch
     entries.append(current)
-    fitted, seen = [], set()
+    fitted: list[FitParameter] = []
+    seen: set[str | tuple[str, int]] = set()  # NAME (one value) and (NAME, joint) entries
     for entry in (e for e in entries if e.strip()):
         match = _SPEC.match(entry)
         if not match:

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import math
 import zlib
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +48,8 @@ class Perturbation:
         if self.kind not in KINDS:
             raise ValueError(f"{self.name}: kind must be one of {KINDS}, got {self.kind!r}")
         if not (self.low <= self.high) or (self.kind in ("factor", "log_factor", "ratio_to") and self.low <= 0.0):
-            raise ValueError(f"{self.name}: needs 0 < low <= high (factors) or low <= high, got {self.low}, {self.high}")
+            raise ValueError(f"{self.name}: needs 0 < low <= high (factors) or low <= high, "
+                             f"got {self.low}, {self.high}")
         if (self.kind == "ratio_to") != bool(self.of):
             raise ValueError(f"{self.name}: 'of' is for kind ratio_to only")
 

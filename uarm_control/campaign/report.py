@@ -26,8 +26,19 @@ from matplotlib.figure import Figure
 from ..atomic import atomic_write_text, save_figure
 from ..seed000 import TABLES_6_8
 from .records import FAILURE_KINDS, TARGET_TOLERANCE_DEG
-from .statistics import (CLAIMS, SENSITIVITY_METRICS, TOO_FEW, ClaimResult, cell_scores, disturbance_order,
-                         evaluate_claims, law_order, noise_threshold, sensitivity_ranking, summary_table)
+from .statistics import (
+    CLAIMS,
+    SENSITIVITY_METRICS,
+    TOO_FEW,
+    ClaimResult,
+    cell_scores,
+    disturbance_order,
+    evaluate_claims,
+    law_order,
+    noise_threshold,
+    sensitivity_ranking,
+    summary_table,
+)
 
 __all__ = ["write_report", "REPORT_NAME", "FIGURES_DIR", "E_TAU_FIGURE", "L2_FIGURE", "SENSITIVITY_FIGURE",
            "TOP_FEATURES"]
@@ -197,7 +208,8 @@ def _summary_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     lines = []
     for metric in ("E_tau", "L2_sq_deg", "L2_deg"):
         seed = metric in _SEED_COLUMN
-        head = ["law", "disturbance", "runs", "scored", "mean", "sd", "p5", "p50", "p95"] + (["seed 000"] if seed else [])
+        head = (["law", "disturbance", "runs", "scored", "mean", "sd", "p5", "p50", "p95"]
+                + (["seed 000"] if seed else []))
         body = []
         for row in rows:
             s = row[metric]

@@ -24,8 +24,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from ..contract import DISTURBANCE_PROFILES, H2, H2HINF, HINF, LAWS, MU, NO_DISTURBANCE
-from ..contract import SEED000_DISTURBANCE_PROFILES
+from ..contract import DISTURBANCE_PROFILES, H2, H2HINF, HINF, LAWS, MU, NO_DISTURBANCE, SEED000_DISTURBANCE_PROFILES
 from .records import FAILURE_KINDS, failure_kinds, run_key
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "EXCLUDED_FEATURES", "LOG_FLOOR", "N_RESAMPLES",
@@ -460,7 +459,8 @@ def evaluate_claim(runs: Iterable[Mapping[str, Any]], claim: Claim, *, level: fl
     index = _unique(runs)
     laws = {law for _, law, _ in index}
     disturbances = {d for _, _, d in index}
-    tested, untested = [], []
+    tested: list[tuple[str, str, str]] = []  # (a, b, disturbance)
+    untested: list[tuple[str, str, str]] = []
     for disturbance in claim.disturbances:
         for a, b in claim.comparisons:
             ok = disturbance in disturbances and a in laws and b in laws
@@ -583,7 +583,7 @@ def sensitivity_ranking(runs: Iterable[Mapping[str, Any]], metrics: Sequence[str
             pairs = [(p, s) for p, s in pairs if s is not None]
             if len(pairs) < min_samples or len({s for _, s in pairs}) < 2:
                 continue
-            entries = []
+            entries: list[dict[str, Any]] = []
             for feature in candidates:
                 xs = [(p[feature], s) for p, s in pairs if feature in p]
                 if len(xs) < min_samples or len({x for x, _ in xs}) < 2:

@@ -10,10 +10,11 @@ later extend the same sweep: sample i is the same rig whatever N is.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import product
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from ..atomic import atomic_write_text
 from ..contract import APA_LAWS, COMPUTED_TORQUE, CONTROLLER_NODE, DISTURBANCE_NODE, SEED000_DISTURBANCE_PROFILES, UARM2
@@ -26,7 +27,8 @@ from .perturbation import MODEL_VERSION, perturbation_table, perturbed_plant, sa
 from .records import RESULTS_FILE, SweepMismatch, digest, load_results, run_key, save_results
 from .task import SweepRun
 
-__all__ = ["SweepOptions", "SweepOutcome", "run_sweep", "planned_runs", "make_design_text", "nominal_nodes", "sweep_run"]
+__all__ = ["SweepOptions", "SweepOutcome", "run_sweep", "planned_runs", "make_design_text", "nominal_nodes",
+           "sweep_run"]
 
 DESIGN_FILE = "design.json"
 
@@ -101,8 +103,9 @@ def sweep_run(seed: int, sample: int, law: str, profile: str,
 
 def _identity(options: SweepOptions, nominal: dict, controller: dict, disturbance: dict) -> dict[str, Any]:
     return {"seed": options.seed, "rig": options.rig, "nominal_plant_sha256": digest(nominal),
-            "perturbation_model": MODEL_VERSION, "perturbations_sha256": digest([{k: v for k, v in p.items() if k != "reason"}
-                                             for p in perturbation_table()]),
+            "perturbation_model": MODEL_VERSION,
+            "perturbations_sha256": digest([{k: v for k, v in p.items() if k != "reason"}
+                                            for p in perturbation_table()]),
             "controller_sha256": digest(controller), "disturbance_sha256": digest(disturbance)}
 
 

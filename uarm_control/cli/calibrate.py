@@ -19,8 +19,10 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from .. import seed000
+from ..atomic import check_writable
 from ..calibration.delay import estimate_command_delay
 from ..calibration.fit import FitOptions, FitResult, fit_rig
 from ..calibration.objective import L2_READINGS, BagObjective, TableObjective, mean_log_ratio_squared
@@ -32,7 +34,6 @@ from ..experiment import ExperimentParameters
 from ..harness.config import RIGS, rig_plant_parameters
 from ..scoring import load_run
 from ..scoring.bagdata import BagError
-from ..atomic import check_writable
 from .common import command
 
 __all__ = ["build_parser", "main"]
@@ -80,7 +81,7 @@ def _bounds(entries: list[str]) -> dict[str, tuple[float, float]]:
 
 def _measure_delay(bags: list[str], parameter, base: dict) -> dict:
     """``command_delay`` measured from the bags (their median), written into ``base``; its report entry."""
-    per_bag = []
+    per_bag: list[dict[str, Any]] = []
     for bag in bags:
         d, corr = estimate_command_delay(load_run(bag), max_delay=int(parameter.upper))
         per_bag.append({"bag": bag, "delay": d, "correlation": corr})
@@ -105,7 +106,10 @@ def _design_file(args: argparse.Namespace, log) -> str:
 @command
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    log = (lambda message: print(message, file=sys.stderr, flush=True))
+
+    def log(message):
+        print(message, file=sys.stderr, flush=True)
+
     t0 = time.perf_counter()
     try:
         base = ExperimentParameters(plant=rig_plant_parameters(args.rig)).complete()[0]
@@ -120,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.bags and any(p.name == "command_delay" for p in fit):
             measured = _measure_delay(args.bags, next(p for p in fit if p.name == "command_delay"), base)
             fit = [p for p in fit if p.name != "command_delay"]
+        objective: BagObjective | TableObjective
         if args.bags:
             targets = [bag_target(bag, args.design_file) for bag in args.bags]
             objective = BagObjective(base, fit, targets)
@@ -140,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
               "evaluations": result.evaluations, "generations": result.generations,
               "stopped_by": result.stopped_by, "optimizer": "scipy.optimize.differential_evolution",
               "seed": args.seed, "base_rig": args.rig}
-    if args.bags:
+    if isinstance(objective, BagObjective):  # args.bags given
         report["bags"] = objective.terms(result.plant)
     else:
         cells = objective.cells(result.plant)

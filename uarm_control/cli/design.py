@@ -26,8 +26,10 @@ from ..synthesis.bounded import SynthesisTimeout, WorkerError
 from ..synthesis.design_file import DesignFileError, design_to_dict, write_design_file
 from ..synthesis.hinf import IllPosedPlantError
 from ..synthesis.mixed import MixedSynthesisError
+from ..synthesis.norms import NormError
 from ..synthesis.options import DesignOptions
 from ..synthesis.pipeline import METHODS, design_all
+from ..synthesis.reduction import ReductionError
 from ..synthesis.report import make_figures, render_report, sensitivity_studies
 from ..synthesis.riccati import RiccatiError
 from ..synthesis.robotic_hinf import (
@@ -35,8 +37,6 @@ from ..synthesis.robotic_hinf import (
     design_file_content,
     seed001_designs,
 )
-from ..synthesis.norms import NormError
-from ..synthesis.reduction import ReductionError
 from ..synthesis.seed004.analysis import design_problem_22, design_seed004
 from ..synthesis.seed004.design_file import seed004_design_to_dict, write_seed004_design
 from ..synthesis.seed004.figures import make_seed004_figures

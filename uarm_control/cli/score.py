@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..atomic import check_writable
 from ..contract import JOINT_STATES
 from ..scoring import (
     BagError,
@@ -22,7 +23,6 @@ from ..scoring import (
     write_json,
 )
 from ..scoring.bagdata import experiment_window
-from ..atomic import check_writable
 from .common import command
 
 

@@ -21,11 +21,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..atomic import check_writable
 from ..campaign.records import SweepMismatch
 from ..campaign.sweep import SweepOptions, run_sweep
 from ..contract import APA_LAWS, SEED000_DISTURBANCE_PROFILES
 from ..harness.config import DEFAULT_RIG, RIGS
-from ..atomic import check_writable
 from .common import command
 
 __all__ = ["build_parser", "main"]

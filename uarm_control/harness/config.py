@@ -3,6 +3,7 @@ the experiment parameters they give."""
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -27,16 +28,15 @@ MODEL_PLANT_FILES = {CHEN2LINK: "plant_chen2link.yaml", FLEXIBLE_JOINT: "plant_f
 
 def config_dir() -> Path:
     """``share/uarm_control/config`` of an installed package, else the source tree's ``config/``."""
+    share_directory: Callable[[str], str] | None
     try:
-        from ament_index_python.packages import (
-            PackageNotFoundError,
-            get_package_share_directory,
-        )
+        from ament_index_python.packages import PackageNotFoundError
+        from ament_index_python.packages import get_package_share_directory as share_directory
     except ImportError:  # optional: present on a ROS install and with the PyPI wheels
-        get_package_share_directory = None
-    if get_package_share_directory is not None:
+        share_directory = None
+    if share_directory is not None:
         try:
-            shared = Path(get_package_share_directory(PACKAGE)) / "config"
+            shared = Path(share_directory(PACKAGE)) / "config"
             if shared.is_dir():
                 return shared
         except (PackageNotFoundError, OSError):  # not installed by colcon / AMENT_PREFIX_PATH unset

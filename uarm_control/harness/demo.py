@@ -58,6 +58,7 @@ def run_demo(duration: float, ideal: bool, domain_id: int) -> dict:
         wall = time.perf_counter() - wall0
         steps = plant.steps_taken - steps_before
         state = client.last_state
+        assert state is not None  # set before the client's first answer, waited for above
         q = np.asarray(state.position)
         errors = np.degrees(np.radians(TARGETS_DEG) - q)
         return {

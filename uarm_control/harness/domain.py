@@ -9,9 +9,9 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
 
 LOCK_DIR = Path(tempfile.gettempdir()) / "uarm_control_ros_domains"
 #: Valid Fast DDS domain ids with room for its port arithmetic.

@@ -11,9 +11,10 @@ last state is exactly ``t = T_f``.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import rclpy.logging
 from rclpy.context import Context
@@ -97,7 +98,8 @@ def recorder_factory(bag: Path | str, *, storage: str = "sqlite3", controller: s
                      disturbance: str = "", design_file: str = "") -> Callable[[Context], Node]:
     """An ``extra_nodes`` factory: a recorder writing every contract topic to ``bag``, labelled
     (with ``design_file``, the run's design file in ``custom_data``, which ``calibrate --bags`` reads)."""
-    values = {"output": str(bag), "storage": storage, "controller": controller, "disturbance": disturbance}
+    values: dict[str, Any] = {"output": str(bag), "storage": storage, "controller": controller,
+                              "disturbance": disturbance}
     if design_file:
         values["metadata"] = [f"design_file={Path(design_file).resolve()}"]
 

@@ -23,13 +23,14 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import IO, Callable, Sequence
+from typing import IO, TypedDict
 
 import rclpy.executors
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.node import Node
-from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8
 
@@ -124,11 +125,16 @@ class NodeProcesses:
         self._files.clear()
         return dict(self.exit_codes)
 
-    def __enter__(self) -> "NodeProcesses":
+    def __enter__(self) -> NodeProcesses:
         return self
 
     def __exit__(self, *exc_info) -> None:
         self.stop()
+
+
+class _Progress(TypedDict):
+    stamp: int | None  # the plant stamp last seen
+    since: float  # when it was first seen (time.monotonic())
 
 
 class _Monitor(Node):
@@ -138,9 +144,12 @@ class _Monitor(Node):
         self.states = 0
         self.last_stamp: int | None = None
         self.plant_health: dict[str, str] = {}
-        self.create_subscription(UInt8, PHASE, lambda m: self.phases.append(m.data), LATCHED_QOS)
+        self.create_subscription(UInt8, PHASE, self._on_phase, LATCHED_QOS)
         self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS)
         self.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics, RELIABLE_QOS)
+
+    def _on_phase(self, msg: UInt8) -> None:
+        self.phases.append(msg.data)
 
     def _on_state(self, msg: JointState) -> None:
         self.states += 1
@@ -176,7 +185,7 @@ def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path,
     # monitor of a loaded machine now and then missed the controller's latched phase messages)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(monitor)
-    progress = {"stamp": None, "since": time.monotonic()}
+    progress: _Progress = {"stamp": None, "since": time.monotonic()}
 
     def wait(what: str, predicate: Callable[[], bool]) -> None:
         while not predicate():
@@ -230,6 +239,8 @@ def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path,
             settle = time.monotonic() + 0.3
             while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)
+        # the plant wait ended on states seen: last_stamp (and so a realtime start_stamp) is set
+        assert monitor.last_stamp is not None and start_stamp is not None
         plant_time = (monitor.last_stamp - start_stamp) * 1e-9
     finally:
         # the recorder last: it drains its queue and closes the bag

@@ -24,10 +24,11 @@ import math
 import multiprocessing
 import platform
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -47,8 +48,8 @@ from ..scoring import load_run
 from ..scoring.bagdata import RunData
 from ..scoring.flexible_joint import score_flexible_joint
 from ..scoring.flexible_joint_plots import plot_flexible_joint_runs
-from ..synthesis.seed004.analysis import design_problem_22, design_seed004
 from ..synthesis.design_file import DesignFileError
+from ..synthesis.seed004.analysis import design_problem_22, design_seed004
 from ..synthesis.seed004.design_file import (
     designs_from_file,
     finite_json,

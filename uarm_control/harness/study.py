@@ -12,14 +12,14 @@ import math
 import multiprocessing
 import shutil
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from itertools import product
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from ..atomic import atomic_write_text
-from ..interrupts import ignore_interrupts
 from ..contract import (
     APA_LAWS,
     COMPUTED_TORQUE,
@@ -27,6 +27,7 @@ from ..contract import (
     SEED000_DISTURBANCE_PROFILES,
     Phase,
 )
+from ..interrupts import ignore_interrupts
 from ..scoring import BagError, format_tables, load_run, score_run
 from ..scoring.bagdata import experiment_window
 from ..scoring.metrics import RunScore

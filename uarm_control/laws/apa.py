@@ -30,16 +30,15 @@ All times are plant times; nothing here reads the plant's true parameters.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Mapping
-
-from numpy.typing import ArrayLike
+from typing import cast
 
 from .. import kernels, seed000
 from ..contract import UARM_JOINTS, Phase
 from ..models import RobotModel
-from .computed_torque import CompiledComputedTorque, PdGains, computed_torque
+from .computed_torque import CompiledComputedTorque, ComputedTorque, PdGains, computed_torque
 from .robust import RobustController, robust_correction
 from .supervision import FaultReason
 from .trajectory import QuinticSegment
@@ -75,7 +74,7 @@ _STAGE_PHASE = {Stage.IDLE: Phase.IDLE, Stage.PHASE1: Phase.PHASE1, Stage.BRAKE2
 class ApaSchedule:
     """Targets and timing of the experiment (seconds from the start, radians)."""
 
-    targets: tuple[float, float, float] = tuple(math.radians(x) for x in seed000.TARGETS_DEG)
+    targets: tuple[float, ...] = tuple(math.radians(x) for x in seed000.TARGETS_DEG)
     phase1_duration: float = seed000.PHASE1_DURATION
     switch_time: float = seed000.SWITCH_TIME
     phase2_end: float = seed000.PHASE2_END
@@ -174,7 +173,7 @@ class ApaExperiment:
         if self.kernel == kernels.COMPILED and getattr(model, "kernel_constants", lambda: None)() is None:
             self.kernel = kernels.PYTHON
         if self.kernel == kernels.COMPILED:
-            self._law = CompiledComputedTorque(model)
+            self._law: Callable[..., ComputedTorque] = CompiledComputedTorque(model)
         else:
             self._law = lambda q, qd, **kwargs: computed_torque(model, q, qd, **kwargs)
         self.reset()
@@ -249,7 +248,7 @@ class ApaExperiment:
         return brakes, motors
 
     # -- the loop ----------------------------------------------------------------------------------
-    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> ControlOutput | None:
+    def step(self, t: float, q: Iterable[float], qd: Iterable[float]) -> ControlOutput | None:
         """Control output for the plant state ``(q, qd)`` at plant time ``t`` (s).
 
         Returns ``None`` when a brake confirmation that must be in by now has not arrived:
@@ -266,7 +265,9 @@ class ApaExperiment:
             self._request(J3, True, t, requests)   # phase 1 needs joint 3 locked ...
             self._request(J2, False, t, requests)  # ... and joint 2 free
             self.stage = Stage.PHASE1
-        elapsed = t - self.t0
+        # set on leaving IDLE; None only if fault() came while idle, and then this raises TypeError as before
+        t0 = cast(float, self.t0)
+        elapsed = t - t0
         if self.stage == Stage.PHASE1:
             settled = self._settled((J2, J3), t)
             if settled is None:
@@ -279,7 +280,7 @@ class ApaExperiment:
             if settled is None:
                 return None
             if settled:
-                end = self.t0 + self.schedule.phase2_end
+                end = t0 + self.schedule.phase2_end
                 self._joint1_trajectory = QuinticSegment.between(t, end, q[0:1], self.targets[0:1], qd[0:1])
                 self._joint3_trajectory = QuinticSegment.between(t, end, q[2:3], q[2:3])  # held until released
                 self._request(J3, False, t, requests)
@@ -289,7 +290,7 @@ class ApaExperiment:
             if settled is None:
                 return None
             if settled:
-                end = self.t0 + self.schedule.phase2_end
+                end = t0 + self.schedule.phase2_end
                 self._joint3_trajectory = QuinticSegment.between(t, end, q[2:3], self.targets[2:3], qd[2:3])
                 if self.robust[2] is not None:
                     self.robust[2].reset()
@@ -309,6 +310,7 @@ class ApaExperiment:
         return pos, vel, [(b - a) / self.period for a, b in zip(vel, vel_next)]
 
     def _phase1(self, q: list[float], qd: list[float], t: float) -> ControlOutput:
+        assert self._trajectory1 is not None  # set on leaving IDLE, before phase 1
         pos, vel, acc = self._reference(self._trajectory1, t)
         v = self._robust_term(1, [pos[0] - q[1]])
         law = self._law(q, qd, active=[0], passive=[1], q_ref=pos, qd_ref=vel,
@@ -317,6 +319,8 @@ class ApaExperiment:
         return ControlOutput(law.torque, Phase.PHASE1, (J2,), pos, vel, guarded=law.guarded)
 
     def _phase2(self, q: list[float], qd: list[float], t: float) -> ControlOutput:
+        # both set on entering RELEASE3, the first stage that runs the phase-2 law
+        assert self._joint1_trajectory is not None and self._joint3_trajectory is not None
         p1, v1, a1 = self._reference(self._joint1_trajectory, t)
         p3, v3, a3 = self._reference(self._joint3_trajectory, t)
         pos, vel = p1 + p3, v1 + v3

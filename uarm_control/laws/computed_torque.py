@@ -12,8 +12,8 @@ plant whose error dynamics read ``ë = -K_p e - K_v ė + u`` with measurement ``
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -30,7 +30,7 @@ class PdGains:
     Kv: tuple[float, ...]
 
     @classmethod
-    def of(cls, Kp: ArrayLike, Kv: ArrayLike) -> "PdGains":
+    def of(cls, Kp: ArrayLike, Kv: ArrayLike) -> PdGains:
         Kp = tuple(float(x) for x in np.atleast_1d(np.asarray(Kp, float)))
         Kv = tuple(float(x) for x in np.atleast_1d(np.asarray(Kv, float)))
         if len(Kp) != len(Kv) or min(Kp) <= 0 or min(Kv) <= 0:
@@ -117,7 +117,7 @@ class CompiledComputedTorque:
         self._gains: dict[int, tuple[PdGains, np.ndarray]] = {}
         self._no_v = np.zeros(3)
 
-    def _case(self, active: Sequence[int], passive: Sequence[int]) -> tuple | None:
+    def _case(self, active: Sequence[int], passive: Sequence[int]) -> tuple:
         key = (tuple(active), tuple(passive))
         case = self._cases.get(key)
         if case is None:

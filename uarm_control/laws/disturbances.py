@@ -15,8 +15,8 @@ benchmarks and tests).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from .. import seed000, seed001, seed004
 from ..contract import DISTURBANCE_PROFILES, SQUARE
@@ -40,7 +40,8 @@ def tau_d2(t: float, t_d2: float = T_D2, mu: float = MU) -> float:
     return seed000.TAU_D2_AMPLITUDE * math.exp(-x * x / (2.0 * mu * mu)) * math.sin(seed000.TAU_D2_FREQUENCY * x)
 
 
-def square_wave(t: float, amplitude: float = seed001.SQUARE_WAVE_AMPLITUDE, period: float = seed001.SQUARE_WAVE_PERIOD) -> float:
+def square_wave(t: float, amplitude: float = seed001.SQUARE_WAVE_AMPLITUDE,
+                period: float = seed001.SQUARE_WAVE_PERIOD) -> float:
     """Seed 001's exogenous disturbance: ``±amplitude`` square wave of ``period``, ``+`` first, from t = 0."""
     if t < 0.0:
         return 0.0
@@ -105,7 +106,8 @@ class GatedDisturbance:
                 raise ValueError(f"disturbance joint {joint!r} is not a joint of the model {list(self.joint_names)}")
         if math.isnan(self.active_until) or not math.isfinite(self.time_offset):
             raise ValueError("active_until must be a number (inf: always on) and time_offset finite")
-        if not (math.isfinite(self.square_amplitude) and self.square_period > 0.0 and math.isfinite(self.square_period)):
+        if not (math.isfinite(self.square_amplitude) and self.square_period > 0.0
+                and math.isfinite(self.square_period)):
             raise ValueError(f"square_amplitude must be finite and square_period > 0, got "
                              f"{self.square_amplitude}, {self.square_period}")
 

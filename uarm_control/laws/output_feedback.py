@@ -9,12 +9,14 @@ running and phase 3 from ``final_time`` on (still controlling).
 """
 from __future__ import annotations
 
-from typing import Protocol, Sequence
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
 from ..contract import Phase
 from ..models import RobotModel
+from ..models.base import FloatArray
 from .apa import ControlOutput
 from .run_state import RunState
 from .tracking import TrackingSchedule
@@ -57,7 +59,7 @@ class OutputFeedbackExperiment(RunState):
             return {}, ()
         return {}, (self.joints[self.actuated],)
 
-    def step(self, t: float, q: Sequence[float], qd: Sequence[float]) -> ControlOutput:
+    def step(self, t: float, q: Sequence[float] | FloatArray, qd: Sequence[float] | FloatArray) -> ControlOutput:
         torque = [0.0] * len(self.joints)
         if self.fault_reason:
             return ControlOutput(torque, Phase.FAULT, (), [], [])

@@ -1,14 +1,16 @@
 """The controller's and the disturbance node's parameters, and the pure objects built from them.
 
 The node shells declare these specs and hand the values to :func:`controller_experiment_from`
-(the APA experiment of seed 000, or a tracking run with seed 001's law) / :func:`gated_disturbance_from`; the ROS-free experiment (:mod:`uarm_control.experiment`) calls
-the same functions on the same values (the shipped ``config/*.yaml`` over these defaults), so a
-ROS run and a ROS-free run build exactly the same law and disturbance.
+(the APA experiment of seed 000, or a tracking run with seed 001's law) / :func:`gated_disturbance_from`;
+the ROS-free experiment (:mod:`uarm_control.experiment`) calls the same functions on the same
+values (the shipped ``config/*.yaml`` over these defaults), so a ROS run and a ROS-free run build
+exactly the same law and disturbance.
 """
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -118,7 +120,8 @@ POSITIVE_CONTROLLER_PARAMETERS = ("final_time", "brake_settle_time")
 OPTIONAL_CONTROLLER_TIMEOUTS = ("state_timeout", "brake_answer_timeout")
 
 
-def controller_experiment_from(values: Mapping[str, Any]) -> ApaExperiment | TrackingExperiment:
+def controller_experiment_from(
+        values: Mapping[str, Any]) -> ApaExperiment | TrackingExperiment | OutputFeedbackExperiment:
     """What the controller node runs for the parameters ``values``: seed 000's APA experiment for
     its laws, a tracking run for ``chen_hinf``."""
     for name in POSITIVE_CONTROLLER_PARAMETERS:
@@ -201,13 +204,13 @@ def tracking_experiment_from(values: Mapping[str, Any]) -> TrackingExperiment:
         def reference(q0, qd0):
             return QuinticMove(q0, targets, duration, qd0)
     elif values["reference"] == REFERENCE_MODEL:
-        gains = [np.diag(_diagonal(values[k], n, k)) for k in ("reference_kp", "reference_kv", "reference_kr")]
+        kp, kv, kr = [np.diag(_diagonal(values[k], n, k)) for k in ("reference_kp", "reference_kv", "reference_kr")]
         drive = _diagonal(values["reference_r"], n, "reference_r")
         start = _diagonal(values["reference_q0"], n, "reference_q0")
-        ReferenceModel(*gains, drive, start, period=period)  # checked now, not at the first state
+        ReferenceModel(kp, kv, kr, drive, start, period=period)  # checked now, not at the first state
 
         def reference(q0, qd0):
-            return ReferenceModel(*gains, drive, start, period=period)
+            return ReferenceModel(kp, kv, kr, drive, start, period=period)
     else:
         raise ValueError(f"reference must be one of {REFERENCES}, got {values['reference']!r}")
     return TrackingExperiment(model, law, reference, float(values["final_time"]), period)

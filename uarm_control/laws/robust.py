@@ -9,8 +9,9 @@ term added to eq. 5 is ``v = −u``, ``u = K(y)`` (docs/assumptions.md, C4):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -37,7 +38,7 @@ class RobustController(Protocol):
     def reset(self) -> None:
         """Zero the controller state."""
 
-    def update(self, y: FloatArray) -> FloatArray:
+    def update(self, y: Sequence[float]) -> FloatArray:
         """Output ``u_k`` for measurement ``y_k`` and advance the state one period."""
 
 
@@ -126,6 +127,7 @@ def load_law(law: str, design_file: str, period: float, kv_phase1: float | None 
         gains = {ph: PdGains.of(phases[str(ph)]["parameters"]["Kp"], phases[str(ph)]["parameters"]["Kv"])
                  for ph in PHASES}
         return LawSetup(gains, no_robust)
+    robust: dict[int, RobustController | None]
     gains, robust = {}, {}
     for phase in PHASES:
         controller = load_discrete_controller(design_file, phase, law, dt=period)

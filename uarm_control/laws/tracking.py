@@ -21,8 +21,9 @@ the state machine the controller node runs (idle → tracking, reported as phase
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Protocol, cast
 
 import numpy as np
 import scipy.linalg
@@ -135,7 +136,7 @@ class RoboticHinfLaw:
         self._T11_inv_T12 = np.linalg.solve(design.T11, design.T12)
         self._R_inv = np.linalg.inv(design.R)
 
-    def torque(self, q: Sequence[float], qd: Sequence[float], q_r: Sequence[float], qd_r: Sequence[float],
+    def torque(self, q: ArrayLike, qd: ArrayLike, q_r: Sequence[float], qd_r: Sequence[float],
                qdd_r: Sequence[float]) -> tuple[list[float], list[float]]:
         """``(τ*, u*)`` for the state ``(q, q̇)`` and the reference ``(q_r, q̇_r, q̈_r)``."""
         q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
@@ -153,7 +154,8 @@ class RoboticHinfLaw:
                        qd_r: Sequence[float]) -> float:
         """``V = ½ x̃ᵀ T0ᵀ diag(M_0(q), K) T0 x̃`` (eq. 32 with the P of §3.1)."""
         n = self.model.n
-        x = np.concatenate([np.asarray(qd, float) - np.asarray(qd_r, float), np.asarray(q, float) - np.asarray(q_r, float)])
+        x = np.concatenate([np.asarray(qd, float) - np.asarray(qd_r, float),
+                            np.asarray(q, float) - np.asarray(q_r, float)])
         z = self.design.T0 @ x
         return 0.5 * float(z[:n] @ self.model.mass_matrix(q) @ z[:n] + z[n:] @ self.design.K @ z[n:])
 
@@ -200,7 +202,7 @@ class TrackingExperiment(RunState):
             return {}, ()
         return {joint: False for joint in self.joints}, self.joints
 
-    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> ControlOutput:
+    def step(self, t: float, q: Iterable[float], qd: Iterable[float]) -> ControlOutput:
         """Torque and reference for the state ``(q, q̇)`` at plant time ``t``."""
         q = [float(x) for x in q]
         qd = [float(x) for x in qd]
@@ -212,8 +214,10 @@ class TrackingExperiment(RunState):
         local = t - self.t0
         if local + _EPS >= self.schedule.final_time:
             self.done = True
-        q_r, qd_r = self.reference.evaluate(local)
-        _, qd_next = self.reference.evaluate(local + self.period)
+        # built with t0 at the first state; None only if reference_factory raised then (AttributeError as before)
+        reference = cast(Reference, self.reference)
+        q_r, qd_r = reference.evaluate(local)
+        _, qd_next = reference.evaluate(local + self.period)
         qdd_r = [(b - a) / self.period for a, b in zip(qd_r, qd_next)]
         torque, _ = self.law.torque(q, qd, q_r, qd_r, qdd_r)
         return ControlOutput(torque, self.phase, self.joints, q_r, qd_r)

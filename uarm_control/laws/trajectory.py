@@ -1,7 +1,7 @@
 """Reference trajectories: quintic polynomials ending at rest (zero velocity and acceleration)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -26,11 +26,13 @@ class QuinticSegment:
     t1: float
     coefficients: FloatArray
     """(6, n) polynomial coefficients in normalized time ``tau = (t - t0)/(t1 - t0)``."""
+    #: Per-joint coefficient tuples, derived from ``coefficients`` in ``__post_init__``.
+    _rows: tuple[tuple[float, ...], ...] = field(init=False, repr=False, compare=False)
 
     @classmethod
     def between(cls, t0: float, t1: float, start: ArrayLike, end: ArrayLike,
                 start_velocity: ArrayLike | None = None,
-                start_acceleration: ArrayLike | None = None) -> "QuinticSegment":
+                start_acceleration: ArrayLike | None = None) -> QuinticSegment:
         start, end = np.atleast_1d(np.asarray(start, float)), np.atleast_1d(np.asarray(end, float))
         if start.shape != end.shape:
             raise ValueError(f"start {start.shape} and end {end.shape} differ in shape")
@@ -38,7 +40,8 @@ class QuinticSegment:
             raise ValueError(f"a trajectory needs t1 > t0, got [{t0}, {t1}]")
         T = float(t1 - t0)
         v0 = np.zeros_like(start) if start_velocity is None else np.atleast_1d(np.asarray(start_velocity, float))
-        a0 = np.zeros_like(start) if start_acceleration is None else np.atleast_1d(np.asarray(start_acceleration, float))
+        a0 = (np.zeros_like(start) if start_acceleration is None
+              else np.atleast_1d(np.asarray(start_acceleration, float)))
         c0, c1, c2 = start, v0 * T, 0.5 * a0 * T * T
         rhs = np.vstack([end - c0 - c1 - c2, -c1 - 2.0 * c2, -2.0 * c2])
         c345 = np.linalg.solve(_END_CONDITIONS, rhs)

@@ -5,7 +5,7 @@ parameter) to a model instance, nominal or with the plant's model mismatch.
 """
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 from ..contract import CHEN2LINK, FLEXIBLE_JOINT, UARM2
 from . import chen2link, flexible_joint, uarm2

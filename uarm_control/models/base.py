@@ -11,7 +11,7 @@ model; the control laws (:mod:`uarm_control.laws`) evaluate a *nominal* model.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

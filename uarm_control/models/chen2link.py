@@ -14,7 +14,7 @@ Nominal load m_2 = 10 kg; the seed's perturbed plant carries 5 kg (a -5 kg tip p
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 from .. import seed001
 from ..contract import CHEN2LINK_JOINTS

@@ -22,8 +22,8 @@ Without free passive joints the active joints form the fully actuated reduced mo
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike

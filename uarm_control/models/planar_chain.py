@@ -23,8 +23,9 @@ as seed 001 does).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Sequence
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -131,7 +132,7 @@ class PlanarChain(RobotModel):
         self.zero_angle = float(zero_angle)
         self.default_configuration = default_configuration or "A" * n
         self.default_torque_limit = tuple(default_torque_limit or (math.inf,) * n)
-        self.rig_friction = tuple(rig_friction)
+        self.rig_friction = cast("tuple[float, float]", tuple(rig_friction))  # tuple() of a pair is a pair
         self.default_gravity = self.gravity_acceleration
 
         # a[i, k] = a_k^(i): lever of joint k's link on link i's centre of mass.

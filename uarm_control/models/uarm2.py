@@ -5,10 +5,10 @@ plane, so gravity is zero unless a vertical mounting is asked for.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from .. import seed000
 from ..contract import UARM_JOINTS
-from typing import Sequence
-
 from .planar_chain import LinkParameters, PlanarChain, scaled_links, with_tip_payload
 
 #: Seed 000, Table 1 (:data:`uarm_control.seed000.TABLE_1`), base to tip.

@@ -11,7 +11,8 @@ import signal
 import sys
 import threading
 import time
-from typing import Any, Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, TypeVar
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -185,8 +186,11 @@ STARTUP_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyErr
                                                   ParameterException)
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None,
-             before_close: Callable[[Any, Node], None] | None = None) -> None:
+_NodeT = TypeVar("_NodeT", bound=Node)
+
+
+def run_node(factory: Callable[[], _NodeT], args: list[str] | None = None,
+             before_close: Callable[[Any, _NodeT], None] | None = None) -> None:
     """The ``main()`` of a node executable: init, spin until Ctrl-C / SIGTERM, clean up.
 
     A node that cannot start (a bad parameter, an unreadable or refused design file) prints one

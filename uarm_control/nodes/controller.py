@@ -36,7 +36,8 @@ import functools
 import math
 import time
 import traceback
-from typing import Any, Callable, TypeVar
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 from rclpy.clock import Clock, ClockType
 from rclpy.task import Future
@@ -57,7 +58,6 @@ from ..contract import (
     Phase,
     brake_service,
 )
-from .. import kernels
 from ..laws.apa import ControlOutput
 from ..laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
 from ..laws.supervision import FaultReason, PlantWatch, SilenceClock
@@ -94,7 +94,7 @@ _Callback = TypeVar("_Callback", bound=Callable[..., Any])
 def _guarded(callback: _Callback) -> _Callback:
     """A callback that never raises: an unexpected error is logged and faults the run."""
     @functools.wraps(callback)
-    def run(self: "ControllerNode", *args: Any) -> Any:
+    def run(self: ControllerNode, *args: Any) -> Any:
         try:
             return callback(self, *args)
         except Exception as error:  # noqa: BLE001 - a node never dies of one callback
@@ -196,6 +196,7 @@ class ControllerNode(ContractNode):
             self.rejected_states += 1
             self.get_logger().error(f"{JOINT_STATES} message ignored: {problem}", throttle_duration_sec=1.0)
             return
+        assert msg is not None  # read_state returns a state whenever it returns no problem
         stamp = msg.stamp_ns
         if not self.gate.first_time(stamp):
             return
@@ -229,7 +230,8 @@ class ControllerNode(ContractNode):
                 raise ValueError(f"frame_id {msg.header.frame_id!r} carries no reset count")
             status = ActuatorStatus(ns_from_stamp(msg.header.stamp), tuple(msg.name), tuple(msg.position),
                                     tuple(msg.velocity), tuple(msg.effort), resets)
-            if not len(status.names) == len(status.brake_engaged) == len(status.brake_pending) == len(status.motor_enabled):
+            if not (len(status.names) == len(status.brake_engaged) == len(status.brake_pending)
+                    == len(status.motor_enabled)):
                 raise ValueError(f"{len(status.names)} names but fields of other lengths")
         except (ValueError, TypeError) as error:
             self.get_logger().error(f"malformed {ACTUATORS} ignored: {error}", throttle_duration_sec=1.0)
@@ -265,10 +267,12 @@ class ControllerNode(ContractNode):
             self.get_logger().error(f"fault: {self.experiment.fault_reason}; zero torque, brakes requested")
         except Exception as error:  # noqa: BLE001 - the fault path must not raise
             self.get_logger().error(f"fault handling: {error!r}")
-        for step in (lambda: self._publish_phase(Phase.FAULT),
-                     lambda: self._names is not None and self._publish_command([0.0] * len(self._names),
-                                                                               self._last_stamp_ns),
-                     self._send_fault_brakes):
+
+        def zero_command() -> None:
+            if self._names is not None:
+                self._publish_command([0.0] * len(self._names), self._last_stamp_ns)
+
+        for step in (lambda: self._publish_phase(Phase.FAULT), zero_command, self._send_fault_brakes):
             try:
                 step()
             except Exception as error:  # noqa: BLE001 - e.g. a context shutting down under us
@@ -428,6 +432,7 @@ class ControllerNode(ContractNode):
     def _publish_command(self, torque: list[float], stamp_ns: int | None) -> None:
         """Publish the answer to the state stamped ``stamp_ns`` (the stamp travels with it, so the
         plant never applies it to another state)."""
+        assert self._command_writer is not None  # made with self._names, by the first state answered
         self._command_pub.publish(self._command_writer.pack(torque, stamp_ns))
         self.answered += 1
 

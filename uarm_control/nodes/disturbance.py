@@ -89,6 +89,7 @@ class DisturbanceNode(ContractNode):
         if problem is not None:
             self.get_logger().error(f"{JOINT_STATES} message ignored: {problem}", throttle_duration_sec=1.0)
             return
+        assert msg is not None  # read_state returns a state whenever it returns no problem
         stamp_ns = msg.stamp_ns
         if not self.gate.first_time(stamp_ns):
             return
@@ -101,6 +102,7 @@ class DisturbanceNode(ContractNode):
                 return
             self._names = names
             self._writer = ArrayWriter(len(names))
+        assert self._writer is not None  # made with self._names, which these names equal
         self._pub.publish(self._writer.pack(self._values_at(stamp_ns), stamp_ns))
         self.published += 1
 

@@ -39,7 +39,8 @@ import math
 import sys
 import threading
 import time
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, cast
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
@@ -194,7 +195,8 @@ class PlantNode(ContractNode):
         self.get_logger().info(
             f"{model_name} rig, configuration {self.sim.initial_configuration}, mode {self.mode}, "
             f"{config.rate_hz:g} Hz, {'ideal' if config.ideal else 'non-ideal'}, "
-            f"brakes engaged: {[self.joint_names[i] for i in self.sim.initial_brakes] or 'none'}")  # not a contract name: the word
+            f"brakes engaged: "
+            f"{[self.joint_names[i] for i in self.sim.initial_brakes] or 'none'}")  # not a contract name: the word
 
     # -- snapshots (under self.lock) and publishing (outside it) -------------------------------
     @property
@@ -284,7 +286,7 @@ class PlantNode(ContractNode):
             status.level, status.message = DiagnosticStatus.WARN, f"{self.command_publishers} publishers on {COMMANDS}"
         else:
             status.level, status.message = DiagnosticStatus.OK, "running"
-        values = {f"rejected {topic}": count for topic, count in self.rejected.items()}
+        values: dict[str, object] = {f"rejected {topic}": count for topic, count in self.rejected.items()}
         values.update({"stale answers ignored": self.stale_answers,
                        "unstamped answers ignored (strict_lockstep)": self.rules.unstamped_ignored,
                        "emergency stop": estop or "",
@@ -316,7 +318,7 @@ class PlantNode(ContractNode):
     def _on_command(self, data: bytes) -> None:
         try:
             msg = array_from_bytes(data)
-            command = checked_command(msg.data, self.sim.motor_mask, self.max_command)
+            command = checked_command(msg.data, cast("Sequence[float]", self.sim.motor_mask), self.max_command)
         except ValueError as error:  # MalformedMessage included
             self._reject(COMMANDS, error)
             return
@@ -324,12 +326,13 @@ class PlantNode(ContractNode):
         with self.lock:
             verdict = self.rules.offer_command(command, stamp)
             if verdict is AnswerVerdict.OTHER_STEP:
+                assert stamp is not None  # OTHER_STEP is only the verdict on a stamped answer
                 self.stale_answers += 1
                 self.get_logger().warning(f"command for t={stamp * 1e-9:.4f} s arrived at "
                                           f"t={self.sim.time:.4f} s: ignored", throttle_duration_sec=1.0)
                 return
             if verdict is AnswerVerdict.UNSTAMPED:
-                self.get_logger().warning(f"unstamped command ignored (strict_lockstep)", throttle_duration_sec=1.0)
+                self.get_logger().warning("unstamped command ignored (strict_lockstep)", throttle_duration_sec=1.0)
                 return
             self._last_command_wall = time.monotonic()
             state, status = self._advance_if_ready()
@@ -347,6 +350,7 @@ class PlantNode(ContractNode):
         with self.lock:
             verdict = self.rules.offer_disturbance(disturbance, stamp)
             if verdict is AnswerVerdict.OTHER_STEP:
+                assert stamp is not None  # OTHER_STEP is only the verdict on a stamped answer
                 self.stale_answers += 1
                 self.get_logger().warning(
                     f"disturbance for t={stamp * 1e-9:.4f} s arrived at t={self.sim.time:.4f} s: not applied",
@@ -388,7 +392,7 @@ class PlantNode(ContractNode):
         return None
 
     def _checked_realtime_command(self, msg) -> list[float]:
-        return checked_command(msg.data, self.sim.motor_mask, self.max_command)
+        return checked_command(msg.data, cast("Sequence[float]", self.sim.motor_mask), self.max_command)
 
     def _checked_realtime_disturbance(self, msg) -> tuple[list[float], int | None]:
         return checked_disturbance(msg.data, self.n, self.max_disturbance), msg.stamp_ns
@@ -425,6 +429,7 @@ class PlantNode(ContractNode):
 
     def _step_realtime(self) -> None:
         period = self.sim.period
+        status: tuple | None  # the actuators snapshot; after a step only if the brakes changed
         with self.lock:
             self.rules.time_base_ns = self.get_clock().now().nanoseconds
             state, status = self._state_snapshot(), self._actuators_snapshot()
@@ -471,7 +476,8 @@ class PlantNode(ContractNode):
         deadline = time.monotonic() + self.service_timeout if self.mode == REALTIME else math.inf
         with self.brake_changed:
             if self.sim.estop_cause is not None and not engage:
-                return False, f"{name} brake stays engaged: emergency stop ({self.sim.estop_cause}); call {RESET_SERVICE}"
+                return False, (f"{name} brake stays engaged: emergency stop ({self.sim.estop_cause}); "
+                               f"call {RESET_SERVICE}")
             self.sim.request_brake(joint, engage)
             status = self._actuators_snapshot()  # the acknowledgement: registered at this plant time
         self._publish(status=status)
@@ -495,7 +501,8 @@ class PlantNode(ContractNode):
         with self.lock:
             self.sim.set_motor(joint, enabled)
             status = self._actuators_snapshot()
-            message = f"{self.joint_names[joint]} motor {'enabled' if enabled else 'disabled'} at t={self.sim.time:.4f} s"
+            message = (f"{self.joint_names[joint]} motor {'enabled' if enabled else 'disabled'} "
+                       f"at t={self.sim.time:.4f} s")
         self._publish(status=status)
         return True, message
 

@@ -49,7 +49,7 @@ class RealtimeStats:
 class PlantServices(Node):
     """Companion node ``uarm_plant_services``: brake, motor and reset services of ``uarm_plant``."""
 
-    def __init__(self, plant: "PlantNode") -> None:
+    def __init__(self, plant: PlantNode) -> None:
         super().__init__(SERVICES_NODE_NAME, context=plant.context)
         self.plant = plant
         group = ReentrantCallbackGroup()

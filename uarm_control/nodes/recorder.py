@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import importlib
 import time
+from collections.abc import Sequence
 from datetime import datetime
 from functools import partial
-from typing import Any, Sequence
+from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
@@ -26,7 +27,6 @@ from ..recording import (
     CONTRACT_TOPICS,
     BackgroundRecorder,
     BagRecorder,
-    RecordingError,
     RecordingSummary,
     TopicSpec,
     parse_topics,
@@ -43,7 +43,8 @@ RECORDER_PARAMETERS = [
     ParameterSpec("controller", "", "label written to custom_data (score's 'controller'), e.g. h2"),
     ParameterSpec("disturbance", "", "label written to custom_data (score's 'disturbance'): none, td1, td2"),
     ParameterSpec("time_base", "plant", "bag timestamps: plant (message stamp / latest plant time) or receive"),
-    ParameterSpec("split_seconds", 1.0, "close a storage file at least this often (wall s): a SIGKILL loses at most this"),
+    ParameterSpec("split_seconds", 1.0,
+                  "close a storage file at least this often (wall s): a SIGKILL loses at most this"),
     ParameterSpec("queue_depth", 5000, "subscription history depth per topic (Fast DDS caps a reader at 5000 samples)"),
     ParameterSpec("fsync", True, "flush each closed file to disk (power-loss safety)"),
 ]

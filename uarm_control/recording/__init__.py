@@ -22,6 +22,6 @@ from .topics import (
 )
 from .writer import STATE_KEY, STORAGES, WORK_DIR, RecordingError, SplitBagWriter
 
-__all__ = ["BackgroundRecorder", "BagRecorder", "CONTRACT_BY_NAME", "CONTRACT_TOPICS", "MalformedMessage", "RecordingError",
-           "RecordingSummary", "STATE_KEY", "STORAGES", "SplitBagWriter", "StampSource", "TIME_BASES",
+__all__ = ["BackgroundRecorder", "BagRecorder", "CONTRACT_BY_NAME", "CONTRACT_TOPICS", "MalformedMessage",
+           "RecordingError", "RecordingSummary", "STATE_KEY", "STORAGES", "SplitBagWriter", "StampSource", "TIME_BASES",
            "TopicSpec", "WORK_DIR", "parse_topic", "parse_topics", "read_custom_data"]

@@ -115,8 +115,8 @@ class BagRecorder:
             headerless = [s.name for s in topics if s.stamp is not StampSource.HEADER]
             if headerless and not any(s.plant_clock for s in topics):
                 raise RecordingError(f"time_base 'plant' stamps {headerless} with the latest plant time, "
-                                     f"but neither {contract.JOINT_STATES} nor {contract.CLOCK} is recorded: add one of them "
-                                     f"or use time_base 'receive'")
+                                     f"but neither {contract.JOINT_STATES} nor {contract.CLOCK} is recorded: "
+                                     f"add one of them or use time_base 'receive'")
         data = {"time_base": self.time_base.name, "split_seconds": f"{split_seconds:g}",
                 "recorder": f"uarm_control {_package_version()}"}
         data.update({str(k): str(v) for k, v in (custom_data or {}).items()})

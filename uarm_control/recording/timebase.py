@@ -59,9 +59,9 @@ class PlantTimeBase:
                     self.latest_ns = stamp
                 return stamp
             if spec.stamp is StampSource.LABEL:
-                stamp = label_stamp_ns(data, ARRAY_STAMP_PREFIX)
-                if stamp is not None:
-                    return stamp
+                labelled = label_stamp_ns(data, ARRAY_STAMP_PREFIX)
+                if labelled is not None:
+                    return labelled
         except MalformedMessage as error:
             self.fallbacks += 1
             self.last_error = f"{spec.name}: {error}"

@@ -139,7 +139,8 @@ def _deserialize(reader: AnyReader, data: bytes, msgtype: str, bag: str, topic: 
         raise BagError(f"{bag}: malformed {msgtype} on {topic} at bag time {timestamp} ns: {error}") from None
 
 
-def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:  # ~80 lines: one pass over the bag, every check beside its field
+def load_run(bag: Path | str, *,
+             need_phase: bool = False) -> RunData:  # ~80 lines: one pass over the bag, every check beside its field
     """Read the run recorded in ``bag`` (a rosbag2 directory, sqlite3 or mcap).
 
     Parameters
@@ -177,7 +178,8 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:  # ~80 li
                            f"{' and plot' if need_phase else ''}); recorded topics: "
                            f"{sorted({c.topic for c in reader.connections if c.msgcount})}")
         # phases (they mark the experiment window) and disturbances are read whenever the bag has them
-        answers = {DISTURBANCE.name: {}, COMMANDS.name: {}}  # stamped arrays: state stamp -> values
+        # stamped arrays: state stamp -> values
+        answers: dict[str, dict[int, np.ndarray]] = {DISTURBANCE.name: {}, COMMANDS.name: {}}
         wanted = [c for c in reader.connections if c.topic in needed or c.topic == PHASE.name or c.topic in answers]
         states: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         references: dict[int, tuple[list[str], np.ndarray]] = {}
@@ -219,9 +221,9 @@ def load_run(bag: Path | str, *, need_phase: bool = False) -> RunData:  # ~80 li
                     raise BagError(f"{name}: two different {REFERENCE.name} with stamp {stamp} ns")
             elif connection.topic in answers:
                 dims = msg.layout.dim  # type: ignore[attr-defined]
-                stamp = parse_prefixed_int(dims[0].label, ARRAY_STAMP_PREFIX) if dims else None
-                if stamp is not None:  # a sample without a stamp label answers no particular state
-                    answers[connection.topic][stamp] = np.asarray(msg.data, dtype=float)  # type: ignore[attr-defined]
+                answered = parse_prefixed_int(dims[0].label, ARRAY_STAMP_PREFIX) if dims else None
+                if answered is not None:  # a sample without a stamp label answers no particular state
+                    answers[connection.topic][answered] = np.asarray(msg.data, dtype=float)  # type: ignore[attr-defined]
             else:
                 phases.append((timestamp, int(msg.data)))  # type: ignore[attr-defined]
     finally:

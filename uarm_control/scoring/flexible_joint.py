@@ -7,6 +7,7 @@ The spring of :mod:`uarm_control.models.flexible_joint` has five segments in ``|
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -66,7 +67,8 @@ def score_flexible_joint(run: RunData, *, split_s: float, stationary_window_s: t
     before, after = t < split_s, t >= split_s
     window = (t >= stationary_window_s[0]) & (t < stationary_window_s[1])
     if not window.any():
-        raise BagError(f"{run.bag}: no sample in the stationary window {stationary_window_s} s (run lasts {t[-1]:.3f} s)")
+        raise BagError(f"{run.bag}: no sample in the stationary window {stationary_window_s} s "
+                       f"(run lasts {t[-1]:.3f} s)")
 
     def share(mask: np.ndarray) -> float:
         return float(np.mean(segments[mask] == 4)) if mask.any() else float("nan")
@@ -76,6 +78,8 @@ def score_flexible_joint(run: RunData, *, split_s: float, stationary_window_s: t
         max_abs_motor_rad=float(np.max(np.abs(q_m))), peak_torque=float(np.max(np.abs(run.effort[:, MOTOR]))),
         segment_share=[float(np.mean(segments == s)) for s in range(5)],
         high_stiffness_share_before=share(before), high_stiffness_share_after=share(after),
-        stationary_window_s=tuple(stationary_window_s), mean_motor_rad=float(np.mean(q_m[window])),
+        # tuple() of a (start, end) pair is a pair (mypy types it tuple[float, ...])
+        stationary_window_s=cast("tuple[float, float]", tuple(stationary_window_s)),
+        mean_motor_rad=float(np.mean(q_m[window])),
         max_abs_motor_window_rad=float(np.max(np.abs(q_m[window]))),
         finite=bool(np.isfinite(run.position).all() and np.isfinite(run.effort).all()))

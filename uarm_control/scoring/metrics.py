@@ -104,7 +104,10 @@ class RunScore:
 
 def missing_periods(stamps_ns: np.ndarray) -> int:
     """Periods missing from a grid whose usual step is its median step."""
-    steps = np.diff(np.asarray(stamps_ns, dtype=np.int64))
+    # two statements: nested in np.diff, mypy infers np.asarray(..., dtype=np.int64) from diff's
+    # datetime64 overload and types the steps timedelta64
+    stamps = np.asarray(stamps_ns, dtype=np.int64)
+    steps = np.diff(stamps)
     median = float(np.median(steps))
     long = steps[steps > 1.5 * median]
     return int(np.sum(np.rint(long / median) - 1))

@@ -70,13 +70,14 @@ def plot_run(run: RunData, path: Path | str, score: RunScore | None = None) -> P
                      label=f"q{j + 1} reference")
         bottom.plot(t, run.effort[:, j], color=color, label=f"τ{j + 1}")
     for axis in (top, bottom):
-        for when, phase in phase_changes(run):
+        for when, _phase in phase_changes(run):
             axis.axvline(when, color="0.4", linestyle=":", linewidth=1.0)
         axis.grid(True, alpha=0.3)
     for when, phase in phase_changes(run):
         top.annotate(PHASE_NAMES.get(phase, f"phase {phase}"), xy=(when, 1.0), xycoords=("data", "axes fraction"),
                      xytext=(3, -12), textcoords="offset points", fontsize=8, color="0.3",
-                     bbox={"boxstyle": "square,pad=0.1", "facecolor": "white", "edgecolor": "none", "alpha": 0.8})  # not a contract name: matplotlib
+                     bbox={"boxstyle": "square,pad=0.1", "facecolor": "white",
+                           "edgecolor": "none", "alpha": 0.8})  # not a contract name: matplotlib
     top.set_ylabel("joint position (°)")
     bottom.set_ylabel("motor torque (N·m)")
     bottom.set_xlabel("time (s)")
@@ -106,7 +107,7 @@ def plot_comparison(scores: Sequence[RunScore], path: Path | str, *, paper: bool
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     # the seed's L2 column is read as a mean square (docs/assumptions.md, S1): compared with L2²
     for axis, metric, unit in ((axes[0], "E_tau", "E_τ (N·m·s)"), (axes[1], "L2_sq_deg", "L2² = mean ‖e‖² (°²)")):
-        paper_label = "seed 000"
+        paper_label: str | None = "seed 000"  # on the first scatter only
         for i, law in enumerate(laws):
             xs, ys, paper_xs, paper_ys = [], [], [], []
             for g, (disturbance, rows) in enumerate(groups):

@@ -21,7 +21,8 @@ __all__ = ["SEED001_FIGURES", "plot_seed001_figures", "plot_tracking_run"]
 SEED001_FIGURES = (
     ("fig2_q1", "Fig. 2", "position", 0, None), ("fig3_q2", "Fig. 3", "position", 1, None),
     ("fig4_qd1", "Fig. 4", "velocity", 0, None), ("fig5_qd2", "Fig. 5", "velocity", 1, None),
-    ("fig6_tau1_transient", "Fig. 6", "effort", 0, "transient"), ("fig7_tau2_transient", "Fig. 7", "effort", 1, "transient"),
+    ("fig6_tau1_transient", "Fig. 6", "effort", 0, "transient"),
+    ("fig7_tau2_transient", "Fig. 7", "effort", 1, "transient"),
     ("fig8_tau1_steady", "Fig. 8", "effort", 0, "steady"), ("fig9_tau2_steady", "Fig. 9", "effort", 1, "steady"),
 )
 _LABELS = {"position": ("q", "rad"), "velocity": ("q̇", "rad/s"), "effort": ("τ", "N·m")}

@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 __all__ = ["DISTURBANCE_INPUTS", "EXTERNAL", "MOTOR", "DriveSettings", "Drive", "deadzone"]
 

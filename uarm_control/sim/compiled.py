@@ -12,13 +12,15 @@ last bit, so the two paths agree to about 1e-12, not bit for bit (``test/test_si
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from .. import kernels as K
 
 if TYPE_CHECKING:
+    from ..models.planar_chain import PlanarChain
     from .rig import RigSimulator
 
 __all__ = ["CompiledPeriod", "supports"]
@@ -27,7 +29,7 @@ _FULL = K.INTEGRATE | K.SENSE | K.CHECK
 _FINISH = K.SENSE | K.CHECK
 
 
-def supports(rig: "RigSimulator") -> bool:
+def supports(rig: RigSimulator) -> bool:
     """Whether the rig's model has a kernel (the three-link relative-angle planar chain, no kinks)."""
     constants = getattr(rig.model, "kernel_constants", None)
     return (rig.n == 3 and not rig._has_kinks and constants is not None and constants() is not None
@@ -43,11 +45,12 @@ def _plain_model(model) -> bool:
 class CompiledPeriod:
     """The compiled period of one rig (its parameters packed once)."""
 
-    def __init__(self, rig: "RigSimulator") -> None:
+    def __init__(self, rig: RigSimulator) -> None:
         if not supports(rig):
             raise ValueError(f"no compiled kernel for model {rig.config.model!r} with {rig.n} joints")
         p = self.p = np.zeros(K.P_SIZE)
-        p[K.P_K:K.P_K + K.MODEL_CONSTANTS] = rig.model.kernel_constants()
+        # supports() checked that the model is a PlanarChain (its dynamics) with kernel constants
+        p[K.P_K:K.P_K + K.MODEL_CONSTANTS] = cast("PlanarChain", rig.model).kernel_constants()
         f = rig.friction
         p[K.P_VISCOUS:K.P_VISCOUS + 3] = f.viscous
         p[K.P_COULOMB:K.P_COULOMB + 3] = f.coulomb
@@ -76,7 +79,7 @@ class CompiledPeriod:
         self._noisy = rig._noise.sigma != 0.0
 
     # -- the rig's hooks ---------------------------------------------------------------------------
-    def advance(self, rig: "RigSimulator", command: list[float], tau_d: list[float] | None) -> None:
+    def advance(self, rig: RigSimulator, command: list[float], tau_d: list[float] | None) -> None:
         """One period: ``RigSimulator._integrate`` then ``_check_state`` (raising what they raise)."""
         drive, s, u = rig.drive, self.s, self.u
         target = drive.target(command, tau_d, rig._motor_mask_list)
@@ -127,7 +130,7 @@ class CompiledPeriod:
             return
         self._raise(status, rig)
 
-    def sense(self, rig: "RigSimulator") -> None:
+    def sense(self, rig: RigSimulator) -> None:
         """``RigSimulator._sense``: the encoder reading and velocity estimate of the current state."""
         s = self.s
         s[0:3] = rig._q
@@ -147,14 +150,16 @@ class CompiledPeriod:
         self.s[12:15] = 0.0
 
     @staticmethod
-    def _apply_due_events(rig: "RigSimulator") -> None:
-        s = rig._compiled.s
+    def _apply_due_events(rig: RigSimulator) -> None:
+        compiled = rig._compiled
+        assert compiled is not None  # called only from advance(), which the rig calls as rig._compiled
+        s = compiled.s
         rig._q, rig._qd = s[0:3].tolist(), s[3:6].tolist()
         rig._apply_due_events()
         s[0:3] = rig._q
         s[3:6] = rig._qd
 
-    def _raise(self, status: int, rig: "RigSimulator") -> None:
+    def _raise(self, status: int, rig: RigSimulator) -> None:
         """The exception the reference raises for ``status`` (same type and message)."""
         if status == K.READING_NAN:
             raise ValueError("cannot convert float NaN to integer")

@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
-from typing import Sequence
 
 import numpy as np
 
@@ -17,7 +17,7 @@ __all__ = ["DEFAULT_ENCODER_RESOLUTION", "RigConfig", "checked_vector", "per_joi
 DEFAULT_ENCODER_RESOLUTION = 2.0 * math.pi / 51200.0
 
 
-def checked_vector(data: Sequence[float], n: int, what: str) -> list[float]:
+def checked_vector(data: Iterable[float], n: int, what: str) -> list[float]:
     """``data`` as a list of ``n`` finite floats, or ``ValueError`` saying what is wrong (every
     input of the rig, from the simulator's API or from a message, is checked by this)."""
     try:
@@ -95,18 +95,18 @@ class RigConfig:
         """Control / publish period T (s)."""
         return 1.0 / self.rate_hz
 
-    def effective(self) -> "RigConfig":
+    def effective(self) -> RigConfig:
         """This configuration with the non-idealities removed if ``ideal`` is set."""
         if not self.ideal:
             return self
-        return replace(self, payload_mass=0.0, link_mass_scale=None, link_inertia_scale=None, friction_viscous=(0.0,), friction_coulomb=(0.0,),
-                       friction_static=(0.0,), torque_limit=(math.inf,), encoder_resolution=0.0,
-                       encoder_noise=0.0, velocity_cutoff_hz=0.0, velocity_from_encoder=False,
+        return replace(self, payload_mass=0.0, link_mass_scale=None, link_inertia_scale=None, friction_viscous=(0.0,),
+                       friction_coulomb=(0.0,), friction_static=(0.0,), torque_limit=(math.inf,),
+                       encoder_resolution=0.0, encoder_noise=0.0, velocity_cutoff_hz=0.0, velocity_from_encoder=False,
                        command_delay=0, actuator_time_constant=0.0, amplifier_deadzone=(0.0,),
                        brake_engage_delay=0.0, brake_release_delay=0.0)
 
 
-def per_joint(values: Sequence[float], n: int, name: str) -> FloatArray:
+def per_joint(values: float | Sequence[float], n: int, name: str) -> FloatArray:
     """``values`` as one float per joint: a single value for all ``n`` joints, or ``n`` values."""
     array = np.asarray(values, dtype=float).ravel()
     if array.size == 1:

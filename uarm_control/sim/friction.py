@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-
 __all__ = ["StickSlipFriction"]
 
 

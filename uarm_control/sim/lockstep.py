@@ -21,16 +21,16 @@ publishes what they decide; ``test/test_sim_lockstep.py`` drives the protocol wi
 """
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
-from typing import Mapping, Sequence
 
 from ..contract import ACTUATORS_RESETS_PREFIX, parse_prefixed_int
 from .config import checked_vector
 from .rig import RigSimulator
 
-__all__ = ["checked_vector", "checked_command", "checked_disturbance", "AnswerVerdict", "LockstepRules", "ActuatorStatus", "actuator_status",
-           "requests_registered", "actuator_fault", "StampGate"]
+__all__ = ["checked_vector", "checked_command", "checked_disturbance", "AnswerVerdict", "LockstepRules",
+           "ActuatorStatus", "actuator_status", "requests_registered", "actuator_fault", "StampGate"]
 
 
 def checked_command(data: Sequence[float], motor_mask: Sequence[float],

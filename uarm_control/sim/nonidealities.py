@@ -7,7 +7,7 @@ switches every non-ideality off with ``ideal=True``.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -6,7 +6,8 @@ the ROS-free experiment does the same with the same values, so both run the same
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from ..contract import (
     LOCKSTEP,
@@ -32,7 +33,8 @@ MAX_INITIAL_POSITION = 2.0 * math.pi
 POSITIVE_PARAMETERS = ("watchdog_timeout", "republish_period", "service_timeout", "gil_switch_interval",
                        "max_velocity", "max_disturbance", "max_command_ratio")
 
-__all__ = ["POSITIVE_PARAMETERS", "MAX_INITIAL_POSITION", "brake_list", "MODEL_PARAMETER", "plant_parameter_specs", "plant_parameter_defaults", "rig_from"]
+__all__ = ["POSITIVE_PARAMETERS", "MAX_INITIAL_POSITION", "brake_list", "MODEL_PARAMETER", "plant_parameter_specs",
+           "plant_parameter_defaults", "rig_from"]
 
 #: Declared first: the other parameters' defaults depend on the model.
 MODEL_PARAMETER = ParameterSpec("model", UARM2, f"{', '.join(MODELS)} (seeds 000, 001, 004)")
@@ -133,7 +135,8 @@ def brake_list(text: str, joint_names: Sequence[str]) -> list[str]:
         raise ValueError(f"brakes_engaged names {', '.join(repeated)} more than once: {text!r}")
     unknown = [e for e in entries if e not in joint_names]
     if unknown:
-        raise ValueError(f"brakes_engaged: {', '.join(unknown)} is not a joint of this model ({', '.join(joint_names)})")
+        raise ValueError(f"brakes_engaged: {', '.join(unknown)} is not a joint of this model "
+                         f"({', '.join(joint_names)})")
     return entries
 
 

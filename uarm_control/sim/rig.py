@@ -34,8 +34,8 @@ stop — is kept in one place; its settings and input checks are in :mod:`.confi
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -183,7 +183,7 @@ class RigSimulator:
         """True joint velocities (rad/s)."""
         return np.array(self._qd)
 
-    def set_state(self, q: ArrayLike, qd: ArrayLike) -> None:
+    def set_state(self, q: Iterable[float], qd: Iterable[float]) -> None:
         """Overwrite the true state (held joints keep zero velocity); for tests and tools."""
         q, qd = self._checked_vector(q, "q"), self._checked_vector(qd, "qd")
         qd = np.where(self.held, 0.0, qd)
@@ -268,7 +268,7 @@ class RigSimulator:
         self.brake_energy_loss += before - self.model.kinetic_energy(q, qd)
 
     # -- dynamics ----------------------------------------------------------------------------------
-    def acceleration(self, q: ArrayLike, qd: ArrayLike, generalized_force: ArrayLike) -> FloatArray:
+    def acceleration(self, q: Iterable[float], qd: Iterable[float], generalized_force: Iterable[float]) -> FloatArray:
         """Constrained joint accelerations for the current brake state (held joints: 0).
 
         ``generalized_force`` is the applied motor torque plus the external disturbance.
@@ -358,6 +358,7 @@ class RigSimulator:
         q0, qd0 = self._q, self._qd
         self._rk4(force, h)
         s1 = self._switching()
+        assert s1 is not None  # None only without kinks and watched joints: fixed per rig, and s0 is not None
         crossings = [(a / (a - b), i) for i, (a, b) in enumerate(zip(s0, s1))
                      if (a < 0.0) != (b < 0.0) and a != b]
         if not crossings or depth >= 8:
@@ -367,7 +368,9 @@ class RigSimulator:
         for _ in range(4):  # secant refinement of the crossing time of that switch
             self._q, self._qd = q0, qd0
             self._rk4(force, fraction * h)
-            at = self._switching()[index]
+            s = self._switching()
+            assert s is not None  # as s1
+            at = s[index]
             if abs(at) < 1e-14 or a == at:
                 break
             fraction = min(1.0, max(1e-6, fraction * a / (a - at)))
@@ -396,7 +399,7 @@ class RigSimulator:
             qd_new[i] = 0.0
         self._q, self._qd = q_new, qd_new
 
-    def step(self, command: ArrayLike, disturbance: ArrayLike | None = None) -> Measurement:
+    def step(self, command: Iterable[float], disturbance: Iterable[float] | None = None) -> Measurement:
         """Advance one period with ``command`` (motor torques) and ``disturbance`` held constant.
 
         Raises ``ValueError`` (and changes nothing) if an input has the wrong length or is not finite.
@@ -404,7 +407,7 @@ class RigSimulator:
         self.advance(command, disturbance)
         return self.measurement()
 
-    def advance(self, command: Sequence[float], disturbance: Sequence[float] | None = None) -> None:
+    def advance(self, command: Iterable[float], disturbance: Iterable[float] | None = None) -> None:
         """:meth:`step` without building a :class:`Measurement` (the plant node's hot path).
 
         Never fails on the physics: a numerical failure, a non-finite state or a joint faster than
@@ -502,10 +505,10 @@ class RigSimulator:
         else:
             self._measured_velocity = list(self._qd)  # ideal sensor: the true velocity
 
-    def _checked_list(self, values: Sequence[float], name: str) -> list[float]:
+    def _checked_list(self, values: Iterable[float], name: str) -> list[float]:
         return checked_vector(values, self.n, name)
 
-    def _checked_vector(self, values: ArrayLike, name: str) -> FloatArray:
+    def _checked_vector(self, values: Iterable[float], name: str) -> FloatArray:
         return np.array(self._checked_list(values, name))
 
     # -- sensors ---------------------------------------------------------------------------------

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-import time
 import traceback
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 __all__ = ["call_with_timeout", "SynthesisTimeout", "WorkerError"]
 
@@ -67,12 +67,14 @@ def call_with_timeout(fn: Callable[..., Any], *args, timeout: float = 30.0,
     parent, child = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_worker, args=(child, fn, args, kwargs), daemon=True)
     proc.start()
+    pid = proc.pid
+    assert pid is not None      # set by start()
     child.close()
     try:
         while not parent.poll(_POLL):
             if not proc.is_alive() and not parent.poll(0):
                 raise EOFError
-            if cpu_seconds(proc.pid) > timeout:
+            if cpu_seconds(pid) > timeout:
                 raise SynthesisTimeout(f"{getattr(fn, '__name__', fn)!s} did not finish within "
                                        f"{timeout:g} s of CPU time (killed); the plant is probably ill-posed")
         msg = parent.recv()

@@ -105,7 +105,7 @@ def _clean(obj):
 
 
 def _versions() -> dict:
-    out = {"python": platform.python_version()}
+    out: dict[str, str | None] = {"python": platform.python_version()}
     for mod in ("numpy", "scipy", "control", "slycot", "cvxpy"):
         try:
             out[mod] = __import__(mod).__version__
@@ -165,7 +165,7 @@ def _method_entry(md, pdict: dict) -> dict:
 def design_to_dict(designs: dict, opts, total_seconds: float | None = None) -> dict:
     """JSON-ready dictionary of :func:`~uarm_control.synthesis.pipeline.design_all` results."""
     phases = {}
-    timings = {}
+    timings: dict[str, dict] = {}
     for ph, pd in designs.items():
         plant = pd.plant
         dplant = pd.discrete_plant

@@ -10,8 +10,9 @@ sampled-data objective.  :class:`DigitalRoute` records both (``as_dict()`` is th
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import Callable, Protocol
+from typing import Protocol, cast
 
 import numpy as np
 
@@ -31,7 +32,8 @@ Objective = Callable[[SS], tuple[float, bool]]
 class DirectDetails(Protocol):
     """What a method reports about its direct discrete-time synthesis."""
 
-    method: str
+    @property
+    def method(self) -> str: ...      # read-only: the details are frozen dataclasses
 
     @property
     def gamma(self) -> float | None: ...
@@ -71,7 +73,7 @@ class RouteNorms:
 
     @classmethod
     def of(cls, sd: SampledDataNorms, *, spectral_radius: bool = False,
-           note: str | None = None) -> "RouteNorms":
+           note: str | None = None) -> RouteNorms:
         """From :class:`SampledDataNorms` (with its spectral radius if asked)."""
         return cls(sd.stable, sd.hinf, sd.h2, sd.spectral_radius if spectral_radius else None,
                    note)
@@ -101,7 +103,9 @@ class DirectRoute:
         """The design file's ``digital.direct`` entry."""
         if self.failed is not None:
             return dict(failed=self.failed)
-        out = dict(self.details.as_dict(), stable=self.stable, hinf_norm=self.hinf_norm,
+        # not failed: digitalize sets the details (a cast: a hand-made DirectRoute() still fails
+        # here as before)
+        out = dict(cast(DirectDetails, self.details).as_dict(), stable=self.stable, hinf_norm=self.hinf_norm,
                    h2_norm=self.h2_norm, order=self.order)
         if self.objective is not None:
             out["objective"] = self.objective
@@ -128,7 +132,9 @@ class DigitalRoute:
     def exported_gamma(self, gamma: float | None) -> float | None:
         """γ of the exported controller: the direct synthesis' γ if that route was taken."""
         if self.route == "direct-discrete":
-            g = getattr(self.direct.details, "gamma", None)
+            # the route is only taken once ``direct`` is set (cast: an inconsistent hand-made
+            # DigitalRoute still fails here as before)
+            g = getattr(cast(DirectRoute, self.direct).details, "gamma", None)
             return gamma if g is None else g
         return gamma
 

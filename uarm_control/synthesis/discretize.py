@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import scipy.linalg as sla
@@ -65,7 +66,8 @@ def c2d_tustin(G: SS, dt: float, prewarp: float | None = None) -> SS:
 def d2c_tustin(Gd: SS, prewarp: float | None = None) -> SS:
     """Inverse of :func:`c2d_tustin` (requires no pole at ``z = −1``)."""
     dt = Gd.dt
-    c = tustin_constant(dt, prewarp)
+    # Gd is discrete (a continuous Gd still fails in tustin_constant, as before)
+    c = tustin_constant(cast(float, dt), prewarp)
     n = Gd.nx
     if n == 0:
         return SS(Gd.A, Gd.B, Gd.C, Gd.D, None)
@@ -147,5 +149,5 @@ def sampled_data_norms(Pd: SS, Kd: SS, ny: int, nu: int) -> SampledDataNorms:
     if not is_stable(cl):
         return SampledDataNorms(False, rho, np.inf, np.nan, np.inf)
     hinf, wpk = hinf_norm(cl, return_frequency=True)
-    h2 = h2_norm(cl, strictly_proper_part=True) / np.sqrt(Pd.dt)
+    h2 = h2_norm(cl, strictly_proper_part=True) / np.sqrt(cast(float, Pd.dt))    # Pd is discrete
     return SampledDataNorms(True, rho, float(hinf), float(wpk), float(h2))

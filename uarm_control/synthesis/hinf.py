@@ -17,6 +17,7 @@ ill-posed plant is rejected up front by :func:`check_hinf_assumptions` with a cl
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 import scipy.linalg as sla
@@ -80,8 +81,10 @@ def check_hinf_assumptions(P: SS, ny: int, nu: int, *, tol: float = 1e-9) -> Non
     for name, M, axis in (("D12", D12, "column"), ("D21", D21, "row")):
         s = np.linalg.svd(M, compute_uv=False)
         k = M.shape[1] if axis == "column" else M.shape[0]
-        scale = max(1.0, np.linalg.norm(np.hstack([C1, D12]) if name == "D12"
-                                        else np.vstack([B1, D21]), 2))
+        # a float either way (np.float64 subclasses float); mypy's max() of float and
+        # np.floating infers a comparison protocol
+        scale = cast(float, max(1.0, np.linalg.norm(np.hstack([C1, D12]) if name == "D12"
+                                                    else np.vstack([B1, D21]), 2)))
         # numerically zero, or rank deficient relative to its own size
         if s.size < k or s[k - 1] <= 1e-13 * scale or s[k - 1] <= tol * s[0]:
             smin = 0.0 if s.size < k else s[k - 1]
@@ -235,6 +238,8 @@ def _central_from_level(N: NormalizedPlant, gamma: float, lv: _Level) -> SS:
     A, B1, B2, C2, D11 = N.A, N.B1, N.B2, N.C2, N.D11
     B = np.hstack([B1, B2])
     X, Y, F, L = lv.X, lv.Y, lv.F, lv.L
+    # callers pass an admissible level (lv.ok), for which _level sets all four
+    assert X is not None and Y is not None and F is not None and L is not None
     a, b = p1 - m2, m1 - p2
     D1111, D1112 = D11[:a, :b], D11[:a, b:]
     D1121, D1122 = D11[a:, :b], D11[a:, b:]
@@ -395,5 +400,6 @@ def hinfsyn(P: SS, ny: int, nu: int, *, gamma: float | None = None, rtol: float 
         raise IllPosedPlantError(f"level {g:g} became inadmissible: {lv.reason}")
     Kt = _central_from_level(N, g, lv)
     K = _denormalize(N, Kt)
+    assert lv.X is not None and lv.Y is not None    # lv.ok: _level set them
     return HinfResult(K=K, gamma=float(g), gamma_opt=float(g_opt), gamma_lower=float(g_lo),
                       iterations=its, X=lv.X, Y=lv.Y)

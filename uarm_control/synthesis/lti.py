@@ -6,11 +6,15 @@ The synthesis code works on explicit matrices (``numpy``) rather than on
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import control
 import numpy as np
 import scipy.linalg as sla
 from slycot import tb01id
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["SS", "ss_balance", "lft_lower", "is_stable", "poles", "to_control", "series",
            "parallel", "feedthrough_zeroed"]
@@ -25,6 +29,13 @@ class SS:
     C: np.ndarray
     D: np.ndarray
     dt: float | None = None
+
+    if TYPE_CHECKING:
+        # The constructor takes anything ``np.asarray`` accepts (``__post_init__`` converts it
+        # to 2-D float arrays); the fields are arrays. Seen by mypy only: at run time the
+        # dataclass generates ``__init__`` as before.
+        def __init__(self, A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike,
+                     dt: float | None = None) -> None: ...
 
     def __post_init__(self):
         for name in "ABCD":
@@ -80,7 +91,7 @@ class SS:
         return self.C @ np.linalg.solve(s * np.eye(self.nx) - self.A, self.B) + self.D \
             if self.nx else self.D.astype(complex)
 
-    def similarity(self, T: np.ndarray) -> "SS":
+    def similarity(self, T: np.ndarray) -> SS:
         """Realisation in coordinates ``x' = T^{-1} x`` (``A' = T^{-1} A T``)."""
         Ti = np.linalg.inv(T)
         return SS(Ti @ self.A @ T, Ti @ self.B, self.C @ T, self.D, self.dt)
@@ -136,7 +147,7 @@ def lft_lower(P: SS, K: SS, ny: int, nu: int) -> SS:
     ``F_l(P, K) = P11 + P12 K (I − P22 K)^{-1} P21``.
     The closed-loop state is ``[x_P, x_K]``.
     """
-    if (P.dt is None) != (K.dt is None) or (P.dt is not None and
+    if (P.dt is None) != (K.dt is None) or (P.dt is not None and K.dt is not None and
                                             not np.isclose(P.dt, K.dt)):
         raise ValueError("P and K must share the time domain")
     nw, nz = P.ninputs - nu, P.noutputs - ny

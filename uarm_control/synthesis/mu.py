@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import scipy.optimize as so
@@ -30,8 +31,8 @@ import scipy.optimize as so
 from .hinf import hinfsyn
 from .lti import SS, is_stable, lft_lower, series
 
-__all__ = ["regularized_dscale", "dscale_fit_weights", "mu_upper_bound", "mu_lower_bound", "mu_frequency_sweep", "fit_dscale",
-           "DScaleFit", "dk_iteration", "DKResult", "DKIteration", "scaled_plant",
+__all__ = ["regularized_dscale", "dscale_fit_weights", "mu_upper_bound", "mu_lower_bound", "mu_frequency_sweep",
+           "fit_dscale", "DScaleFit", "dk_iteration", "DKResult", "DKIteration", "scaled_plant",
            "mu_grid"]
 
 _GOLD = (np.sqrt(5.0) - 1.0) / 2.0
@@ -141,7 +142,7 @@ def mu_lower_bound(M: np.ndarray, n1: int, d: float) -> float:
 
 def mu_grid(sys: SS, n: int = 260, lo: float = 1e-5, hi: float = 1e8) -> np.ndarray:
     """Default μ frequency grid (rad/s, log spaced; for discrete systems up to Nyquist)."""
-    if sys.is_discrete:
+    if sys.dt is not None:      # discrete
         hi = min(hi, np.pi / sys.dt)
     return np.logspace(np.log10(lo), np.log10(hi), n)
 
@@ -247,6 +248,7 @@ def fit_dscale(omega: np.ndarray, d: np.ndarray, order: int,
                                ftol=1e-7, xtol=1e-7, gtol=1e-9, x_scale="jac")
         if best is None or sol.cost < best.cost:
             best = sol
+    assert best is not None     # starts holds two initial guesses
     x = best.x
     err = float(np.sqrt(2 * best.cost))
     return DScaleFit(float(np.exp(x[0])), tuple(np.exp(x[1:order + 1])),
@@ -299,7 +301,10 @@ def scaled_plant(P: SS, fit: DScaleFit, n: int, nw2: int, nu: int, nz2: int,
     ``u`` are left unscaled.
     """
     dss, diss = fit.ss(False), fit.ss(True)
-    one = lambda k: SS(np.zeros((0, 0)), np.zeros((0, k)), np.zeros((k, 0)), np.eye(k))
+
+    def one(k):
+        return SS(np.zeros((0, 0)), np.zeros((0, k)), np.zeros((k, 0)), np.eye(k))
+
     Din = _blockdiag_ss([diss] * n + [one(nw2 + nu)])
     Dout = _blockdiag_ss([dss] * n + [one(nz2 + ny)])
     return series(series(Din, P), Dout)
@@ -370,7 +375,7 @@ def dk_iteration(P: SS, n: int, nw2: int, nu: int, nz2: int, ny: int, *,
     k = int(np.argmax(mu))
     its.append(DKIteration(1, r.gamma, float(mu[k]), float(omega[k]), 0, 0.0, r.gamma,
                            K.nx, True, time.perf_counter() - t1))
-    best = (K, mu, dd, None, 0)
+    best: tuple[SS, np.ndarray, np.ndarray, DScaleFit | None, int] = (K, mu, dd, None, 0)
     fit_used = None
     for i in range(2, max_iter + 1):
         t1 = time.perf_counter()
@@ -393,7 +398,9 @@ def dk_iteration(P: SS, n: int, nw2: int, nu: int, nz2: int, ny: int, *,
             if ratio <= 1 + fit_tolerance:
                 chosen = (fit, sp, ratio)
                 break
-        fit, sp, _ = chosen
+        # max_order >= 0: the loop ran and set ``chosen`` (a cast, so that a negative
+        # max_order still fails here as before)
+        fit, sp, _ = cast(tuple[DScaleFit, float, float], chosen)
         Ph = scaled_plant(P, fit, n, nw2, nu, nz2, ny)
         try:
             r = hinfsyn(Ph, ny, nu, rtol=rtol, margin=margin)

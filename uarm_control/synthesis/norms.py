@@ -34,7 +34,7 @@ def default_grid(sys: SS, n: int = 4000, lo: float | None = None,
     if p.size == 0:
         p = np.array([1.0])
     lo = lo if lo is not None else min(1e-5, p.min() / 100)
-    if sys.is_discrete:
+    if sys.dt is not None:      # discrete
         nyq = np.pi / sys.dt
         hi = nyq if hi is None else min(hi, nyq)
         lo = min(lo, hi / 10)
@@ -81,6 +81,7 @@ def discrete_to_continuous_unit(sys: SS) -> SS:
 
 def _grid_refined_discrete(sys: SS, n: int = 20000) -> tuple[float, float]:
     """Fallback for a discrete system with a pole at ``z ≈ −1``: dense grid + golden section."""
+    assert sys.dt is not None   # only called by hinf_norm for a discrete system
     nyq = np.pi / sys.dt
     w = np.concatenate([[0.0], np.logspace(np.log10(nyq) - 8, np.log10(nyq), n), [nyq]])
     s = sigma_max(sys, w)
@@ -143,8 +144,8 @@ def hinf_norm(sys: SS, rtol: float = 1e-7, max_iter: int = 60,
         try:
             csys = discrete_to_continuous_unit(sys)
         except NormError:
-            val, w = _grid_refined_discrete(sys)
-            return (val, w) if return_frequency else val
+            val, wg = _grid_refined_discrete(sys)
+            return (val, wg) if return_frequency else val
     else:
         csys = sys
     if csys.nx == 0:
@@ -175,9 +176,9 @@ def hinf_norm(sys: SS, rtol: float = 1e-7, max_iter: int = 60,
         if s[k] <= glb:
             break
         glb, wpk = float(s[k]), float(mids[k])
-    if sys.is_discrete and np.isfinite(wpk):
+    if dt is not None and np.isfinite(wpk):     # discrete
         wpk = 2.0 * np.arctan(wpk) / dt
-    elif sys.is_discrete:
+    elif dt is not None:
         wpk = np.pi / dt
     return (glb, wpk) if return_frequency else glb
 

@@ -10,8 +10,8 @@ Nothing here imports ROS.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -35,6 +35,9 @@ from .weights import PhaseParameters, seed_mixed_weights, seed_phase_parameters
 __all__ = ["DesignOptions", "MethodDesign", "MethodTimings", "PhaseDesign", "design_phase",
            "design_all", "phase_context", "seed_mixed_weights", "METHODS", "closed_loop_norms",
            "band_limited_h2", "ClosedLoopNorms"]
+
+#: The default options (a frozen dataclass of immutable values: one instance serves every default).
+_DEFAULT_OPTIONS = DesignOptions()
 
 
 @dataclass(frozen=True)
@@ -84,7 +87,7 @@ class PhaseDesign:
     seconds: float = 0.0
 
 
-def phase_context(phase: int, opts: DesignOptions = DesignOptions()
+def phase_context(phase: int, opts: DesignOptions = _DEFAULT_OPTIONS
                   ) -> tuple[PhaseContext, PhaseParameters, GeneralizedPlant]:
     """The generalized plants of one phase: ``P``, ``Pr`` (``W_Δ → W_Δ(0)``), ``Pd``, ``Pt``."""
     params = seed_phase_parameters(phase, kv_phase1=opts.kv_phase1, eps=opts.eps)
@@ -99,7 +102,7 @@ def phase_context(phase: int, opts: DesignOptions = DesignOptions()
     return PhaseContext(phase, opts, plant, P, Pr, Pd, Pt), params, dplant
 
 
-def design_phase(phase: int, opts: DesignOptions = DesignOptions(),
+def design_phase(phase: int, opts: DesignOptions = _DEFAULT_OPTIONS,
                  methods: tuple[str, ...] = METHODS,
                  log: Callable[[str], None] | None = None) -> PhaseDesign:
     """Design every requested method for one phase.
@@ -138,7 +141,7 @@ def design_phase(phase: int, opts: DesignOptions = DesignOptions(),
                        time.perf_counter() - t_phase)
 
 
-def design_all(opts: DesignOptions = DesignOptions(), phases=(1, 2),
+def design_all(opts: DesignOptions = _DEFAULT_OPTIONS, phases=(1, 2),
                methods: tuple[str, ...] = METHODS,
                log: Callable[[str], None] | None = None) -> dict[int, PhaseDesign]:
     """:func:`design_phase` for every phase."""

@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 import warnings
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import cvxpy as cp
 
@@ -12,7 +13,7 @@ __all__ = ["solve_sdp"]
 SOLVED = ("optimal", "optimal_inaccurate")
 
 
-def solve_sdp(prob: "cp.Problem", solver: str, ladder: Sequence[Mapping[str, Any]] = ({},)) -> str:
+def solve_sdp(prob: cp.Problem, solver: str, ladder: Sequence[Mapping[str, Any]] = ({},)) -> str:
     """Solve ``prob`` with ``solver``, trying each settings dict of ``ladder`` in turn until one
     ends ``optimal`` (or ``optimal_inaccurate``); the final status, or ``"solver error: …"``."""
     status = "not solved"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import cast
 
 import cvxpy as cp
 import numpy as np
@@ -47,7 +48,10 @@ def _lmi_constraints(p: MixedProblem, Ci, Di, V: dict, gamma: float, eps: float,
     CC2 = cp.bmat([[C1 @ X + D12 @ Ch, C1]])
     CCi = cp.bmat([[Ci @ X + Di @ Ch, Ci]])
     g = gamma
-    sym = lambda M: (M + M.T) / 2
+
+    def sym(M):
+        return (M + M.T) / 2
+
     Z = np.zeros
     cons = []
     if dt is None:
@@ -77,11 +81,11 @@ def _lmi_constraints(p: MixedProblem, Ci, Di, V: dict, gamma: float, eps: float,
 
 #: Bounded ladder of solver settings: the 10-decade spread of time constants makes the default
 #: interior-point run fail near gamma_opt; a little static regularisation helps.
-MIXED_LADDER = ({}, {"static_regularization_constant": 1e-7, "max_iter": 400},
+MIXED_LADDER: tuple[dict[str, float], ...] = ({}, {"static_regularization_constant": 1e-7, "max_iter": 400},
                 {"static_regularization_constant": 1e-6, "max_iter": 400})
 
 
-def _solve(prob: "cp.Problem", solver: str) -> str:
+def _solve(prob: cp.Problem, solver: str) -> str:
     """Solve ``prob`` with :data:`MIXED_LADDER`; the final status."""
     return solve_sdp(prob, solver, MIXED_LADDER)
 
@@ -147,5 +151,5 @@ def lmi_mixed_h2hinf(pb: MixedProblem, gamma: float, *, solver: str = "CLARABEL"
         Ak, Bk = np.eye(n) + dt * Ak, dt * Bk
     K = SS(Ak, Bk, Ck, np.zeros((nu, ny)), dt)
     return LmiMixedResult(K=K, gamma=float(gamma),
-                          h2_bound=float(np.sqrt(max(np.trace(V["W"].value), 0))),
+                          h2_bound=float(np.sqrt(max(np.trace(cast(np.ndarray, V["W"].value)), 0))),
                           status=status, solver=solver, seconds=time.perf_counter() - t0)

@@ -59,7 +59,7 @@ class MixedProblem:
         """Plant order."""
         return self.A.shape[0]
 
-    def similarity(self, d: np.ndarray) -> "MixedProblem":
+    def similarity(self, d: np.ndarray) -> MixedProblem:
         """Problem in coordinates ``x = diag(d) x_b``."""
         T, Ti = np.diag(d), np.diag(1.0 / d)
         return MixedProblem(Ti @ self.A @ T, Ti @ self.B1, Ti @ self.B2, self.C2 @ T,

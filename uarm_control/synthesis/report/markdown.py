@@ -67,7 +67,7 @@ def _mu_rows(data: dict) -> list[str]:
     """Table 5 rows of the D-K iterations (γ of the H∞ step / μ peak, next to the seed's μ)."""
     m = lambda p: method_entry(data, p, MU)   # noqa: E731
     L = []
-    nit = max(len(m(p)["details"]["iterations"]) if m(p) else 0 for p in (1, 2))
+    nit = max(len(ent["details"]["iterations"]) if (ent := m(p)) else 0 for p in (1, 2))
     for i in range(nit):
         row = [f"μ iteration {i + 1}: γ of the (scaled) H∞ step / μ peak"]
         for p in (1, 2):

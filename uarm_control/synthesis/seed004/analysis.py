@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.optimize as so
@@ -28,8 +29,14 @@ from ..lti import SS, lft_lower, poles
 from ..mu import mu_upper_bound
 from ..norms import NormError, h2_norm
 from .lmi import LmiInfeasibleError, LmiRecoveryError, LmiResult, lmi_hinf_synthesis
-from .plant import GeneralizedPlant004, JointParameters, StiffnessUncertainty, Weights, generalized_plant, \
-    linearized_joint
+from .plant import (
+    GeneralizedPlant004,
+    JointParameters,
+    StiffnessUncertainty,
+    Weights,
+    generalized_plant,
+    linearized_joint,
+)
 from .ssv import mixed_mu_upper_bound, real_rs_peak
 
 __all__ = ["Seed004Design", "design_seed004", "design_problem_22", "mu_curves", "ssv_peaks", "loop_norms",
@@ -210,7 +217,7 @@ def ssv_peaks(gp: GeneralizedPlant004, K: SS, omega: np.ndarray) -> dict:
     destabilising real δ, ``stiffness_interval`` the stable δ (and k) range from the eigenvalues.
     """
     curves = mu_curves(gp, K, omega)
-    out = {name: _peak(v, omega) for name, v in curves.items()}
+    out: dict[str, Any] = {name: _peak(v, omega) for name, v in curves.items()}
     N = uncertainty_loop(gp, K)
     dc = complex((-N.C @ np.linalg.solve(N.A, N.B) + N.D)[0, 0])
     real = real_rs_peak(lambda w: closed_loop_response(gp, K, w)[:, 0, 0], omega, dc)

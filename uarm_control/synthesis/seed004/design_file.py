@@ -14,6 +14,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import scipy.linalg as sla
@@ -46,7 +47,7 @@ def _ss(sys: SS) -> dict:
 
 def sampled_data_stable(Kd: SS, k: float) -> bool:
     """The ZOH joint linearised at ``k`` with ``u = K_d(−q_m)`` at ``K_d.dt``: ρ(A_cl) < 1."""
-    G = c2d_zoh(linearized_joint(k), Kd.dt)
+    G = c2d_zoh(linearized_joint(k), cast(float, Kd.dt))     # Kd is discrete
     P = SS(G.A, G.B, -G.C, np.zeros((1, 1)), Kd.dt)     # y = −q_m
     return is_stable(lft_lower(P, Kd, 1, 1))
 

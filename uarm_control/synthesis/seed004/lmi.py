@@ -137,21 +137,20 @@ def _problem(P: SS, L: np.ndarray, R: np.ndarray, channels: list, nw: int, robus
     t = cp.Variable() if center else eps
     XI = cp.bmat([[X, I], [I, Y]])
     cons = [_sym(XI) >> t * np.eye(2 * n)]
-    eps = t
-    for j, (cols, rows) in enumerate(channels):
+    for j, (cols, rows) in enumerate(channels):     # every inequality with margin t
         cons.append(_brl(AA, BB[:, cols], CC[rows, :], DD[rows, :][:, cols],
-                         g if j == 0 else 1.0, eps, XI, decay))
+                         g if j == 0 else 1.0, t, XI, decay))
     if robust:      # (14d): w_Δ → z_Δ at level 1, with the same 𝒫
         BL = cp.bmat([[L], [Y @ L]])
         CR = cp.bmat([[R @ X, R]])
-        cons.append(_brl(AA, BL, CR, np.zeros((1, 1)), 1.0, eps, XI, decay))
+        cons.append(_brl(AA, BL, CR, np.zeros((1, 1)), 1.0, t, XI, decay))
     if center:
         cons += [t >= eps_floor, t <= 1.0]
     obj = cp.Minimize(g) if gamma is None else (cp.Maximize(t) if center else cp.Minimize(0))
     return cp.Problem(obj, cons), V, g
 
 
-def _solve(prob: "cp.Problem", solver: str, settings: dict | None = None) -> str:
+def _solve(prob: cp.Problem, solver: str, settings: dict | None = None) -> str:
     """Solve with a short ladder of settings (CLARABEL: one regularised retry); the final status.
     ``settings`` are added to every rung (e.g. tolerances)."""
     ladder = ({}, {"static_regularization_constant": 1e-7, "max_iter": 400}) if solver == "CLARABEL" else ({},)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import scipy.linalg as sla
@@ -201,7 +202,7 @@ class Weights:
     W_R: SS | None = None
 
     @classmethod
-    def seed(cls, slow_pole: float | None = None) -> "Weights":
+    def seed(cls, slow_pole: float | None = None) -> Weights:
         """The seed's weights (``slow_pole``: see :func:`performance_weight`) with the split."""
         W_I, W_R = split_performance_weight(slow_pole)
         return cls(performance_weight(slow_pole=slow_pole), W_I=W_I, W_R=W_R)
@@ -298,7 +299,8 @@ def synthesis_plant(gp: GeneralizedPlant004) -> SynthesisPlant004:
     wt = gp.weights
     if wt.W_I is None:
         return SynthesisPlant004(gp.P, gp.L, gp.R, None, gp.state_names)
-    G, WI, WR = gp.G, wt.W_I, wt.W_R
+    # W_R is set with W_I (Weights.seed); a cast, so a Weights with W_I but no W_R still fails below
+    G, WI, WR = gp.G, wt.W_I, cast(SS, wt.W_R)
     ng, ni, nr = G.nx, WI.nx, WR.nx
     n = ng + ni + nr
     Cg = np.hstack([G.C, np.zeros((1, ni + nr))])

@@ -15,8 +15,8 @@ bound of :mod:`.analysis` (``|N₁₁|``) treats it as a complex disc and over-s
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import scipy.optimize as so
