@@ -11,6 +11,7 @@ Commands
 study [ARGS...]         the main job: the whole comparative study of seed 000 (``study --help``)
 test [PYTEST_ARGS...]   run the test suite (``pytest`` over ``test/``)
 demo [ARGS...]          short lockstep demo of the plant with a PD client
+lint                    the lint and type gate: ruff check (ruff.toml) and mypy (mypy.ini)
 exec CMD [ARGS...]      run any command inside the environment (e.g. ``exec plant_sim``)
 setup                   only create / update the environment
 """
@@ -48,7 +49,8 @@ def _run(cmd: list[str], **kwargs) -> None:
 
 def ensure_environment() -> None:
     """Create the virtual environment and install dependencies if they are missing or stale."""
-    if sys.version_info < (3, 11):
+    # kept although the target is 3.11: run.py must reach this friendly message on an older Python
+    if sys.version_info < (3, 11):  # noqa: UP036
         sys.exit(f"uarm_control needs Python 3.11 or newer, this is {sys.version.split()[0]}")
     python = _venv_bin("python")
     if not python.exists():
@@ -89,6 +91,13 @@ def main(argv: list[str]) -> int:
         cmd = [python, "-m", "uarm_control.cli.study", *rest]
     elif command == "demo":
         cmd = [python, "-m", "uarm_control.cli.pd_demo", *rest]
+    elif command == "lint":
+        for gate in ([python, "-m", "ruff", "check", "."], [python, "-m", "mypy"]):
+            print("+", " ".join(gate[2:]), flush=True)
+            code = subprocess.run(gate, cwd=ROOT, env=_environment()).returncode
+            if code:
+                return code
+        return 0
     elif command == "exec":
         if not rest:
             sys.exit("run.py exec needs a command")
