@@ -12,6 +12,7 @@ from the rest of the package.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 # -- Table 1: the UArm II -----------------------------------------------------------------------------
 #: ``(m_i kg, I_i kg·m², l_i m, l_ci m)`` per link, base to tip (assumptions D1).
@@ -96,3 +97,45 @@ DISTURBANCE_TABLES: dict[str, tuple[str, str]] = {
     "td1": ("Table 7", "disturbance τd1, eq. (26)"),
     "td2": ("Table 8", "disturbance τd2, eq. (27)"),
 }
+
+
+# -- the seed's claims (Tables 6–8 in words), tested by the campaign ------------------------------------------
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the seed, as pairwise orderings of the laws on one metric.
+
+    Attributes
+    ----------
+    id : str
+        Short name (``C1`` ...).
+    text : str
+        The claim in words.
+    metric : str
+        The record's score compared (``E_tau``, ``L2_sq_deg`` ...).
+    disturbances : tuple of str
+        The profiles in which the claim is made; every comparison is made in each of them.
+    comparisons : tuple of (str, str)
+        ``(A, B)``: law ``A`` scores lower than law ``B``.
+    """
+
+    id: str
+    text: str
+    metric: str
+    disturbances: tuple[str, ...]
+    comparisons: tuple[tuple[str, str], ...]
+
+
+#: The seed's claims about the four robust laws (seed 000, Tables 6–8; ``ct`` is not in them). The
+#: seed's L2 is read as the mean square (docs/assumptions.md, S1): the L2 claims compare
+#: ``L2_sq_deg``. Per sample ``ln(L2_sq ratio) = 2 ln(L2 ratio)``, so every verdict is the same on
+#: ``L2_deg``.
+CLAIMS: tuple[Claim, ...] = (
+    Claim("C1", "H∞ gives the least total torque E_τ", "E_tau",
+          ("none", "td1", "td2"), (("hinf", "h2"), ("hinf", "h2hinf"), ("hinf", "mu"))),
+    Claim("C2", "H2/H∞ gives the least position error without disturbance", "L2_sq_deg",
+          ("none",), (("h2hinf", "h2"), ("h2hinf", "hinf"), ("h2hinf", "mu"))),
+    Claim("C3", "μ gives the least position error under disturbance (and μ < H∞ < H2 in L2)",
+          "L2_sq_deg", ("td1", "td2"), (("mu", "h2"), ("mu", "hinf"), ("mu", "h2hinf"), ("hinf", "h2"))),
+    Claim("C4", "H2 is the worst under disturbance", "L2_sq_deg",
+          ("td1", "td2"), (("hinf", "h2"), ("h2hinf", "h2"), ("mu", "h2"))),
+)

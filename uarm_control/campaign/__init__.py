@@ -5,7 +5,7 @@ perturbation  the seeded distribution of the true rig around the calibrated one 
 records       one run's record (the contract's fields), failure kinds, the results file (resumable)
 task          one run: a perturbed rig x law x disturbance through the nodes in lockstep, scored
 execution     the Dask side: cluster or scheduler, one task per run, progress, results as they arrive
-statistics    summaries, the seed's orderings with paired bootstrap confidence, sensitivity ranking
+statistics    summary, paired comparisons with their verdicts, the seed's claims (seed000.CLAIMS), sensitivity (one module each)
 report        ``report.md`` and its figures
 sweep         the whole campaign (what ``sweep`` runs)
 """
