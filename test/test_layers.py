@@ -76,3 +76,78 @@ def test_nothing_below_the_nodes_imports_rclpy():
             "print(sorted(m for m in sys.modules if m == 'rclpy' or m.startswith('rclpy.')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+# -- no import circles between modules (issue 23.3; imports under TYPE_CHECKING count) ------------------------
+#: The circles left, each until the change named: sim.compiled reads the rig's private state and
+#: calls back into it (its type-only import of RigSimulator) until the rig has a parameters and a
+#: state object (issue 23.1). The test fails when a circle is added and when one of these is gone.
+KNOWN_CIRCLES = [["uarm_control.sim.compiled", "uarm_control.sim.rig"]]
+
+
+def _module_name(path: Path, root: Path) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _module_imports(name: str, path: Path, modules: set[str]) -> set[str]:
+    """The package's modules ``path`` imports (``from .x import y`` counts ``x.y`` when that is a module)."""
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                target = ".".join(base[:len(base) - (node.level - 1)] + (node.module.split(".") if node.module else []))
+            else:
+                target = node.module or ""
+            found |= {f"{target}.{a.name}" if f"{target}.{a.name}" in modules else target for a in node.names}
+        elif isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+    return {m for m in found if m in modules and m != name}
+
+
+def import_circles(package: Path) -> list[list[str]]:
+    """The strongly connected components (more than one module) of the package's import graph."""
+    paths = {_module_name(p, package.parent): p for p in package.rglob("*.py")}
+    graph = {m: _module_imports(m, p, set(paths)) for m, p in paths.items()}
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    circles = []
+
+    def visit(v: str) -> None:  # Tarjan
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while (w := stack.pop()) != v:
+                component.append(w)
+            if component:
+                circles.append(sorted([*component, v]))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(circles)
+
+
+def test_no_import_circles_but_the_known_ones():
+    assert import_circles(PACKAGE) == KNOWN_CIRCLES
+
+
+def test_the_circle_check_finds_a_type_only_circle(tmp_path):
+    package = tmp_path / "uarm_control"
+    (package / "sub").mkdir(parents=True)
+    (package / "__init__.py").write_text("")
+    (package / "sub" / "__init__.py").write_text("")
+    (package / "sub" / "a.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .b import B\n")
+    (package / "sub" / "b.py").write_text("from . import a\n")
+    (package / "c.py").write_text("from .sub.a import x\n")
+    assert import_circles(package) == [["uarm_control.sub.a", "uarm_control.sub.b"]]

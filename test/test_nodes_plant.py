@@ -89,6 +89,10 @@ def test_passive_joint_commands_ignored_and_reset(harness):
     junk = {"value": 0.0}
 
     def policy(state):
+        if stamp_seconds(probe.states[0]) != 0.0:
+            # a state re-published before the reset took effect, arriving after it: not this run's
+            probe.states.clear()
+            return None
         k = len(probe.states)
         if k > 300:
             return None
@@ -273,5 +277,7 @@ def test_realtime_mode_steps_on_the_wall_clock_with_watchdog(harness):
     # watchdog: zero torque once 0.1 s of the plant's clock passed without a command
     assert harness.spin_until(lambda: probe.states[-1].effort[0] == 0.0, 10)
     assert time.monotonic() - stopped >= 0.1
-    stats = plant.realtime_stats.summary(0.005)
-    assert stats["ticks"] > 200
+    # every period of plant time is a tick of the stepping thread or a counted miss (under load a
+    # tick steps several periods; a threshold on ticks alone failed here beside six busy processes)
+    accounted = plant.realtime_stats.ticks + plant.realtime_stats.missed_periods
+    assert accounted >= round(plant_span / 0.005) and plant.realtime_stats.ticks > 0

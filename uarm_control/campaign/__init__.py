@@ -5,7 +5,8 @@ perturbation  the seeded distribution of the true rig around the calibrated one 
 records       one run's record (the contract's fields), failure kinds, the results file (resumable)
 task          one run: a perturbed rig x law x disturbance through the nodes in lockstep, scored
 execution     the Dask side: cluster or scheduler, one task per run, progress, results as they arrive
-statistics    summary, paired comparisons with their verdicts, the seed's claims (seed000.CLAIMS), sensitivity (one module each)
+statistics    one module a question: summary, paired comparisons with their verdicts, the seed's claims
+              (seed000.CLAIMS), sensitivity
 report        ``report.md`` and its figures
 sweep         the whole campaign (what ``sweep`` runs)
 """

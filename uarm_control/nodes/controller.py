@@ -61,12 +61,7 @@ from ..contract import (
 from ..laws.apa import ControlOutput
 from ..laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
 from ..laws.supervision import FaultReason, PlantWatch, SilenceClock
-from ..sim.lockstep import (
-    ActuatorStatus,
-    StampGate,
-    actuator_fault,
-    requests_registered,
-)
+from ..sim.lockstep import ActuatorStatus, StampGate, actuator_fault, requests_registered
 from ..wire import ArrayWriter, JointStateData, JointStateWriter
 from .common import (
     LATCHED_QOS,

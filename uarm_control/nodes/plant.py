@@ -29,9 +29,9 @@ never advances without a command.
 ``realtime``: a dedicated thread steps the plant on the wall clock at ``rate_hz``, holding
 the last command; after ``watchdog_timeout`` without a command, zero torque and every brake engaged.
 
-(Size: about 440 lines — one node whose inputs, snapshots, health, realtime loop and services are
-tied to one lock; the services node and the period statistics are in :mod:`.plant_services`, the
-rules in :mod:`uarm_control.sim.lockstep`.)
+(One node whose inputs, snapshots, health and services are tied to one lock; the realtime
+stepping thread and its period statistics are in :mod:`.plant_realtime`, the services node in
+:mod:`.plant_services`, the rules in :mod:`uarm_control.sim.lockstep`.)
 """
 from __future__ import annotations
 
@@ -84,7 +84,8 @@ from .common import (
     stamp_from_ns,
     warm_kernels,
 )
-from .plant_services import PlantServices, RealtimeStats
+from .plant_realtime import RealtimeStats, RealtimeStepping
+from .plant_services import PlantServices
 
 NODE_NAME = PLANT_NODE
 #: How often the plant publishes its health on /diagnostics (wall s).
@@ -100,7 +101,7 @@ def _taken_by_the_stepping_thread(data: bytes) -> None:  # pragma: no cover - ne
     """The callback of the realtime input subscriptions, which no executor ever calls."""
 
 
-class PlantNode(ContractNode):
+class PlantNode(ContractNode, RealtimeStepping):
     """Node ``uarm_plant``. Call :meth:`destroy_node` to stop its threads.
 
     Threads and locks: the simulator and the input buffers are guarded by :attr:`lock`; messages
@@ -370,101 +371,6 @@ class PlantNode(ContractNode):
         if brakes_changed is None:
             return None, None
         return self._after_step(brakes_changed)
-
-    # -- realtime -------------------------------------------------------------------------------------
-    def _take_newest(self, subscription, topic: str, check):
-        """Realtime, the stepping thread: take every message waiting on ``subscription`` (keep-last
-        10) and return the newest one ``check`` accepts (``check(ArrayData)``; ``ValueError``:
-        rejected and counted), ``None`` if none."""
-        waiting = []
-        while True:
-            # rclpy's own take, as its executors call it (the subscription is on no executor)
-            with subscription.handle:
-                taken = subscription.handle.take_message(subscription.msg_type, True)
-            if taken is None:
-                break
-            waiting.append(taken[0])
-        for data in reversed(waiting):
-            try:
-                return check(array_from_bytes(data))
-            except ValueError as error:  # MalformedMessage included
-                self._reject(topic, error)
-        return None
-
-    def _checked_realtime_command(self, msg) -> list[float]:
-        return checked_command(msg.data, cast("Sequence[float]", self.sim.motor_mask), self.max_command)
-
-    def _checked_realtime_disturbance(self, msg) -> tuple[list[float], int | None]:
-        return checked_disturbance(msg.data, self.n, self.max_disturbance), msg.stamp_ns
-
-    def _watchdog(self, now: float) -> list[float]:
-        """Realtime, under self.lock: the command to apply; after ``watchdog_timeout`` without one
-        (once armed by a first command) zero torque and every brake engaged."""
-        if not math.isfinite(self._last_command_wall) or now - self._last_command_wall <= self.watchdog_timeout:
-            self._watchdog_tripped = False
-            return self.rules.command
-        if not self._watchdog_tripped:
-            self._watchdog_tripped = True
-            self.watchdog_trips += 1
-            for joint in range(self.n):
-                self.sim.request_brake(joint, True)
-            self.get_logger().warning(f"no command for {self.watchdog_timeout:g} s: zero torque, every brake "
-                                      f"engaged (release them with the brake services)")
-        return [0.0] * self.n
-
-    def _stop_stepping(self) -> None:
-        """Stop the realtime stepping thread (destroy, or the context shutting down)."""
-        self._running = False
-        thread = self._realtime_thread
-        if thread is not None and thread is not threading.current_thread():
-            thread.join(timeout=2.0)
-
-    def _realtime_loop(self) -> None:
-        try:
-            self._step_realtime()
-        except Exception as error:  # noqa: BLE001 - e.g. the context shut down under a publish
-            if self._running and self.context.ok():
-                self.get_logger().error(f"realtime stepping stopped: {error!r}")
-                raise
-
-    def _step_realtime(self) -> None:
-        period = self.sim.period
-        status: tuple | None  # the actuators snapshot; after a step only if the brakes changed
-        with self.lock:
-            self.rules.time_base_ns = self.get_clock().now().nanoseconds
-            state, status = self._state_snapshot(), self._actuators_snapshot()
-        self._publish(state, status)
-        next_tick = time.perf_counter() + period
-        last = None
-        while self._running:
-            delay = next_tick - time.perf_counter()
-            if delay > 0.0:
-                time.sleep(delay)
-            now = time.perf_counter()
-            missed = max(0, int((now - next_tick) / period))
-            command = self._take_newest(self._command_sub, COMMANDS, self._checked_realtime_command)
-            disturbance = self._take_newest(self._disturbance_sub, DISTURBANCE, self._checked_realtime_disturbance)
-            with self.lock:
-                if not self._running:
-                    break
-                if command is not None:
-                    self.rules.command, self._last_command_wall = command, time.monotonic()
-                if disturbance is not None:  # held from now on
-                    self.rules.disturbance = disturbance[0]
-                    self.rules.stamped_disturbance_seen |= disturbance[1] is not None
-                command = self._watchdog(time.monotonic())
-                revision = self.sim.brake_revision
-                for _ in range(1 + missed):  # plant time stays locked to the wall clock
-                    self.sim.advance(command, self.rules.disturbance)
-                self.rules.steps_taken += 1 + missed
-                state, status = self._after_step(self.sim.brake_revision != revision)
-            if not self._running:
-                break
-            self._publish(state, status)
-            self._check_estop()
-            self.realtime_stats.record(now, last, period, missed)
-            last = now
-            next_tick += (1 + missed) * period
 
     # -- services (called from the services node's threads) --------------------------------------
     def set_brake(self, joint: int, engage: bool) -> tuple[bool, str]:

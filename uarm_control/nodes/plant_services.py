@@ -1,14 +1,14 @@
-"""The plant's companion node ``uarm_plant_services`` (brake, motor and reset services on their own
-executor thread) and the realtime loop's period statistics."""
+"""The plant's companion node ``uarm_plant_services``: brake, motor and reset services on their own
+executor thread, over what :class:`PlantControls` offers (the plant node implements it)."""
 from __future__ import annotations
 
 import threading
 from functools import partial
-from typing import TYPE_CHECKING
+from typing import Protocol
 
-import numpy as np
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
@@ -16,40 +16,30 @@ from std_srvs.srv import SetBool, Trigger
 from ..contract import PLANT_SERVICES_NODE, RESET_SERVICE, brake_service, motor_service
 from .common import SERVICE_QOS
 
-if TYPE_CHECKING:  # the plant node imports this module
-    from .plant import PlantNode
-
 SERVICES_NODE_NAME = PLANT_SERVICES_NODE
 
 
-class RealtimeStats:
-    """Period statistics of the realtime loop (wall clock)."""
+class PlantControls(Protocol):
+    """What the services act on: the plant node's joints and its three thread-safe controls, each
+    answering ``(success, message)``."""
 
-    def __init__(self) -> None:
-        self.intervals: list[float] = []
-        self.missed_periods = 0
-        self.ticks = 0
+    joint_names: list[str]
+    n: int
 
-    def record(self, now: float, last: float | None, period: float, missed: int) -> None:
-        self.ticks += 1
-        self.missed_periods += missed
-        if last is not None and len(self.intervals) < 10_000_000:
-            self.intervals.append(now - last)
+    @property
+    def context(self) -> Context: ...
 
-    def summary(self, period: float) -> dict[str, float]:
-        """p50 / p99 / max of |interval - period| (s) and the share of missed periods."""
-        if not self.intervals:
-            return {"ticks": self.ticks, "missed_share": 0.0}
-        error = np.abs(np.asarray(self.intervals) - period)
-        return {"ticks": self.ticks, "p50": float(np.percentile(error, 50)),
-                "p99": float(np.percentile(error, 99)), "max": float(error.max()),
-                "missed_share": self.missed_periods / max(1, self.ticks + self.missed_periods)}
+    def set_brake(self, joint: int, engage: bool) -> tuple[bool, str]: ...
+
+    def set_motor(self, joint: int, enabled: bool) -> tuple[bool, str]: ...
+
+    def reset(self) -> tuple[bool, str]: ...
 
 
 class PlantServices(Node):
     """Companion node ``uarm_plant_services``: brake, motor and reset services of ``uarm_plant``."""
 
-    def __init__(self, plant: PlantNode) -> None:
+    def __init__(self, plant: PlantControls) -> None:
         super().__init__(SERVICES_NODE_NAME, context=plant.context)
         self.plant = plant
         group = ReentrantCallbackGroup()

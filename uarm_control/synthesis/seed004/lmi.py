@@ -221,6 +221,20 @@ def _coordinates(P: SS, Pfull: SS, n_joint: int, how: str):
 
 
 # lmi_hinf_synthesis is ~85 lines: the LMIs of problem (14) written out in the order of the paper
+def _checked_options(formulation: str, kappa: float | None, coordinates: str, gamma: float | None) -> float:
+    """:func:`lmi_hinf_synthesis`'s options checked; returns κ (the seed's 0.75 when ``None``)."""
+    if formulation not in FORMULATIONS:
+        raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
+    kappa = 0.75 if kappa is None else float(kappa)
+    if not (0.0 < kappa <= 1.0):
+        raise ValueError(f"need 0 < kappa <= 1, got {kappa}")
+    if coordinates not in COORDINATES:
+        raise ValueError(f"coordinates must be one of {COORDINATES}, got {coordinates!r}")
+    if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
+        raise ValueError(f"gamma must be positive, got {gamma}")
+    return kappa
+
+
 def lmi_hinf_synthesis(gp: GeneralizedPlant004, *, robust: bool = True,
                        formulation: str = "single", kappa: float | None = None,
                        gamma: float | None = None, solver: str = "CLARABEL",
@@ -280,15 +294,7 @@ def lmi_hinf_synthesis(gp: GeneralizedPlant004, *, robust: bool = True,
     LmiRecoveryError
         The recovered closed loop has a pole right of ``−α/2``.
     """
-    if formulation not in FORMULATIONS:
-        raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
-    kappa = 0.75 if kappa is None else float(kappa)
-    if not (0.0 < kappa <= 1.0):
-        raise ValueError(f"need 0 < kappa <= 1, got {kappa}")
-    if coordinates not in COORDINATES:
-        raise ValueError(f"coordinates must be one of {COORDINATES}, got {coordinates!r}")
-    if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
-        raise ValueError(f"gamma must be positive, got {gamma}")
+    kappa = _checked_options(formulation, kappa, coordinates, gamma)
     t0 = time.perf_counter()
     what = ("(14)" if formulation == "single" else "(22)") + (" with (14d)" if robust else "")
     sp = synthesis_plant(gp)
