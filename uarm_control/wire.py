@@ -35,6 +35,7 @@ from functools import lru_cache
 from typing import NamedTuple
 
 from .contract import ARRAY_STAMP_PREFIX, parse_array_stamp_label
+from .errors import UarmError
 
 __all__ = ["MalformedMessage", "UnsupportedEncoding", "JointStateData", "ArrayData",
            "JointStateWriter", "ArrayWriter", "clock_bytes", "read_joint_state", "read_float64_array",
@@ -48,7 +49,7 @@ _NS = 1_000_000_000
 MAX_STRING = 1 << 16
 
 
-class MalformedMessage(ValueError):
+class MalformedMessage(UarmError, ValueError):
     """The bytes are not a CDR message of the expected type."""
 
 

@@ -22,6 +22,7 @@ from typing import Any
 import dask
 from distributed import Client, LocalCluster, as_completed, get_worker
 
+from ..errors import UarmError
 from ..network import LOOPBACK, network_open
 from .task import SweepRun, run_sweep_task
 
@@ -83,7 +84,7 @@ def open_cluster(scheduler: str | None = None, workers: int | None = None,
     return Cluster(Client(local), local, count)
 
 
-class RunError(RuntimeError):
+class RunError(UarmError, RuntimeError):
     """A run that produced no record (it timed out, its worker died, ...): the sweep keeps nothing
     of it, so the same command again retries it."""
 

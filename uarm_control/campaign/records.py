@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ..atomic import atomic_write_text
+from ..errors import UarmError
 
 __all__ = ["RUN_FIELDS", "FAILURE_KINDS", "TARGET", "TORQUE_LIMIT", "FAULT", "TARGET_TOLERANCE_DEG",
            "RESULTS_FILE", "SweepMismatch", "run_key", "failure_kinds", "digest", "load_results", "save_results"]
@@ -51,7 +52,7 @@ def digest(value: Any) -> str:
     return hashlib.sha256(json.dumps(value, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
-class SweepMismatch(ValueError):
+class SweepMismatch(UarmError, ValueError):
     """The output folder holds another sweep's results (other seed, rig, model or nodes' settings)."""
 
 

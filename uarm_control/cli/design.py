@@ -22,25 +22,18 @@ import time
 
 from ..atomic import atomic_write_text, check_writable
 from ..contract import LMI_HINF, RATE_RANGE_HZ, SEED000, SEED001, SEED004
-from ..synthesis.bounded import SynthesisTimeout, WorkerError
-from ..synthesis.design_file import DesignFileError, design_to_dict, write_design_file
-from ..synthesis.hinf import IllPosedPlantError
-from ..synthesis.mixed import MixedSynthesisError
-from ..synthesis.norms import NormError
+from ..errors import UarmError
+from ..synthesis.design_file import design_to_dict, write_design_file
 from ..synthesis.options import DesignOptions
 from ..synthesis.pipeline import METHODS, design_all
-from ..synthesis.reduction import ReductionError
 from ..synthesis.report import make_figures, render_report, sensitivity_studies
-from ..synthesis.riccati import RiccatiError
 from ..synthesis.robotic_hinf import (
-    RoboticHinfError,
     design_file_content,
     seed001_designs,
 )
 from ..synthesis.seed004.analysis import design_problem_22, design_seed004
 from ..synthesis.seed004.design_file import seed004_design_to_dict, write_seed004_design
 from ..synthesis.seed004.figures import make_seed004_figures
-from ..synthesis.seed004.lmi import LmiInfeasibleError, LmiRecoveryError
 from .common import command
 
 __all__ = ["main", "build_parser"]
@@ -133,8 +126,7 @@ def main(argv: list[str] | None = None) -> int:
                                                                else sys.argv[1:]))
             render_report(data, figures, args.report, cmd)
             log(f"wrote {args.report}")
-    except (IllPosedPlantError, MixedSynthesisError, RiccatiError, SynthesisTimeout,
-            WorkerError, DesignFileError, OSError, ValueError) as exc:
+    except (UarmError, OSError, ValueError) as exc:
         print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
     return 0
@@ -146,7 +138,7 @@ def _seed001(path: str, log) -> int:
         designs = seed001_designs()
         content = design_file_content(designs)
         atomic_write_text(path, json.dumps(content, indent=2) + "\n")
-    except (RoboticHinfError, OSError) as exc:
+    except (UarmError, OSError) as exc:
         print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
     for case, design in designs.items():
@@ -172,7 +164,7 @@ def _seed004(args, log) -> int:
         if args.figures:
             paths = make_seed004_figures(designs, args.figures, problem_22[1])
             log(f"wrote {len(paths)} figures to {args.figures}")
-    except (LmiInfeasibleError, LmiRecoveryError, NormError, ReductionError, OSError) as exc:
+    except (UarmError, OSError) as exc:
         print(f"design: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
     return 0

@@ -32,12 +32,11 @@ from pathlib import Path
 import numpy as np
 
 from ..contract import APA_LAWS, SEED000, SEED000_DISTURBANCE_PROFILES, SEED001, SEED004
+from ..errors import UarmError
 from ..harness.config import DEFAULT_RIG, RIGS, rig_plant_parameters
 from ..harness.seed001 import run_seed001
 from ..harness.seed004 import run_seed004
 from ..harness.study import MARKER, StudyOptions, prepare_output, run_study
-from ..synthesis.design_file import DesignFileError
-from ..synthesis.seed004.lmi import LmiInfeasibleError, LmiRecoveryError
 from .common import command
 
 __all__ = ["build_parser", "main"]
@@ -188,7 +187,7 @@ def _ssv_cell(ssv: dict, key: str) -> str:
 def _seed004(args: argparse.Namespace, out: Path, jobs: int) -> int:
     try:
         results = _run_seed(functools.partial(run_seed004, design_file=args.design_file), args, out, jobs)
-    except (DesignFileError, LmiInfeasibleError, LmiRecoveryError) as error:
+    except UarmError as error:
         raise SystemExit(f"study: error: {type(error).__name__}: {error}") from None
     design = results["design"]
     rows = [("(14)", m, d) for m, d in design["methods"].items()]

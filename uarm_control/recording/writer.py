@@ -26,6 +26,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from ..atomic import fsync_directory
+from ..errors import UarmError
 from .metadata import SplitFile, bag_metadata, offered_qos, write_metadata
 from .topics import TopicSpec
 
@@ -37,7 +38,7 @@ WORK_DIR = ".recording"
 STATE_KEY = "recording_state"
 
 
-class RecordingError(RuntimeError):
+class RecordingError(UarmError, RuntimeError):
     """The bag cannot be created or written."""
 
 

@@ -16,12 +16,13 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from ..contract import ARRAY_STAMP_PREFIX, REFERENCE_PHASE_PREFIX, RESET_SERVICE, Phase, parse_prefixed_int
+from ..errors import UarmError
 from ..recording.metadata import read_custom_data
 from ..recording.topics import CLOCK, COMMANDS, DISTURBANCE, JOINT_STATES, PHASE, REFERENCE
 from ..recording.writer import STATE_KEY
 
 
-class BagError(ValueError):
+class BagError(UarmError, ValueError):
     """A bag cannot be scored: missing topic, malformed or inconsistent data."""
 
 

@@ -16,14 +16,16 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
+from ..errors import UarmError
+
 __all__ = ["call_with_timeout", "SynthesisTimeout", "WorkerError"]
 
 
-class SynthesisTimeout(TimeoutError):
+class SynthesisTimeout(UarmError, TimeoutError):
     """The routine did not finish within the allowed time (it was killed)."""
 
 
-class WorkerError(RuntimeError):
+class WorkerError(UarmError, RuntimeError):
     """The routine raised an exception in the worker process."""
 
 

@@ -43,6 +43,7 @@ import numpy as np
 
 from ..atomic import atomic_write_text
 from ..contract import H2, H2HINF, MU, UARM_JOINTS
+from ..errors import UarmError
 from .lti import SS, lft_lower
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SIGN_CONVENTION", "DesignFileError",
@@ -76,7 +77,7 @@ SIGN_CONVENTION = {
 }
 
 
-class DesignFileError(ValueError):
+class DesignFileError(UarmError, ValueError):
     """The design file is missing, malformed or does not follow the contract."""
 
 

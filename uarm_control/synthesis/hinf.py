@@ -23,6 +23,7 @@ import numpy as np
 import scipy.linalg as sla
 from slycot import ab08nd
 
+from ..errors import UarmError
 from .lti import SS, ss_balance
 from .riccati import RiccatiError, ric
 
@@ -31,7 +32,7 @@ __all__ = ["IllPosedPlantError", "HinfResult", "NormalizedPlant", "check_hinf_as
            "hinfsyn", "invariant_zeros"]
 
 
-class IllPosedPlantError(ValueError):
+class IllPosedPlantError(UarmError, ValueError):
     """The generalized plant violates an assumption of the Riccati-based H2/H∞ theory."""
 
 

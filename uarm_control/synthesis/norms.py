@@ -10,13 +10,14 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
+from ..errors import UarmError
 from .lti import SS, is_stable, ss_balance
 
 __all__ = ["hinf_norm", "hinf_norm_grid", "h2_norm", "sigma_max", "default_grid",
            "discrete_to_continuous_unit", "NormError"]
 
 
-class NormError(RuntimeError):
+class NormError(UarmError, RuntimeError):
     """A norm is infinite or undefined (unstable system, improper H2 request...)."""
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from ..errors import UarmError
 from .lti import SS, is_stable, parallel
 from .norms import hinf_norm
 
@@ -26,7 +27,7 @@ __all__ = ["hankel_singular_values", "balanced_truncation", "balanced_residualiz
            "modal_split", "reduce_for_sampling", "ReductionResult", "ReductionError"]
 
 
-class ReductionError(RuntimeError):
+class ReductionError(UarmError, RuntimeError):
     """A reduction step is not applicable (e.g. an unstable mode above the cut-off)."""
 
 

@@ -12,10 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from ..errors import UarmError
+
 __all__ = ["RiccatiError", "RicResult", "ric", "care", "lyap", "riccati_residual"]
 
 
-class RiccatiError(np.linalg.LinAlgError):
+class RiccatiError(UarmError, np.linalg.LinAlgError):
     """The Hamiltonian is not in dom(Ric) (imaginary-axis eigenvalues or no graph subspace)."""
 
 

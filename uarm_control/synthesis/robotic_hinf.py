@@ -33,12 +33,13 @@ from numpy.typing import ArrayLike
 
 from .. import seed001
 from ..contract import CHEN_HINF, SEED001
+from ..errors import UarmError
 
 __all__ = ["RoboticHinfError", "RoboticHinfDesign", "robotic_hinf_design", "weights_from_Q", "seed001_designs",
            "design_file_content", "load_design_case"]
 
 
-class RoboticHinfError(ValueError):
+class RoboticHinfError(UarmError, ValueError):
     """The weights or γ admit no design (the message says which condition fails)."""
 
 

@@ -9,12 +9,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...errors import UarmError
 from ..lti import SS
 
 __all__ = ["MixedSynthesisError", "MixedProblem", "mixed_plant_h2", "mixed_plant_hinf"]
 
 
-class MixedSynthesisError(RuntimeError):
+class MixedSynthesisError(UarmError, RuntimeError):
     """The coupled Riccati equations have no admissible solution at the requested γ."""
 
 

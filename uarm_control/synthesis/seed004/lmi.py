@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
+from ...errors import UarmError
 from ..lti import SS, lft_lower, poles, series, ss_balance
 from ..sdp import solve_sdp
 from .conditioning import contragredient_coordinates
@@ -54,11 +55,11 @@ FORMULATIONS = ("mixed", "single")
 COORDINATES = ("riccati", "tb01id", "identity")
 
 
-class LmiInfeasibleError(RuntimeError):
+class LmiInfeasibleError(UarmError, RuntimeError):
     """The LMI problem is infeasible (e.g. a fixed γ below the achievable) or the solver failed."""
 
 
-class LmiRecoveryError(RuntimeError):
+class LmiRecoveryError(UarmError, RuntimeError):
     """The controller recovered from the LMI variables does not give the certified closed loop."""
 
 
