@@ -22,16 +22,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .contract import UARM2, Phase, parameter_defaults
-from .laws.apa import ApaExperiment, ApaSchedule
+from .laws.apa import ApaSchedule
 from .laws.disturbances import GatedDisturbance
-from .laws.output_feedback import OutputFeedbackExperiment
 from .laws.parameters import (
     CONTROLLER_PARAMETERS,
     DISTURBANCE_PARAMETERS,
     controller_experiment_from,
     gated_disturbance_from,
 )
-from .laws.tracking import TrackingExperiment
+from .laws.program import ControlProgram
 from .models.base import FloatArray
 from .sim.parameters import MODEL_PARAMETER, plant_parameter_defaults, rig_from
 from .sim.rig import RigSimulator
@@ -64,7 +63,7 @@ class Experiment:
     """The three parts of one run, ready to step."""
 
     sim: RigSimulator
-    controller: ApaExperiment | TrackingExperiment | OutputFeedbackExperiment
+    controller: ControlProgram
     disturbance: GatedDisturbance
 
 
@@ -108,7 +107,7 @@ class ExperimentRun:
     final_targets: FloatArray = field(default_factory=lambda: np.zeros(3))
 
 
-def run_loop(sim: RigSimulator, experiment: ApaExperiment | TrackingExperiment | OutputFeedbackExperiment,
+def run_loop(sim: RigSimulator, experiment: ControlProgram,
             disturbance: Callable[[float], ArrayLike] | None = None,
             duration: float | None = None) -> ExperimentRun:
     """Run ``experiment`` (the APA experiment or a tracking run) on ``sim`` from its current state
@@ -120,7 +119,8 @@ def run_loop(sim: RigSimulator, experiment: ApaExperiment | TrackingExperiment |
     rows = steps + 1
     run = ExperimentRun(np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n)), np.zeros((rows, n)),
                         np.zeros((rows, n)), np.zeros(rows, dtype=int), np.full((rows, n), np.nan),
-                        final_targets=np.array(getattr(experiment, "targets", np.full(n, np.nan))))
+                        final_targets=np.full(n, np.nan) if experiment.targets is None
+                        else np.array(experiment.targets))
     pending: dict[str, bool] = {}
     names = list(sim.joint_names)
     m = sim.measurement()

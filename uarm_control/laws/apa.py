@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 from typing import cast
 
@@ -39,6 +39,7 @@ from .. import kernels, seed000
 from ..contract import UARM_JOINTS, Phase
 from ..models import RobotModel
 from .computed_torque import CompiledComputedTorque, ComputedTorque, PdGains, computed_torque
+from .program import BrakeRequest, ControlOutput
 from .robust import RobustController, robust_correction
 from .supervision import FaultReason
 from .trajectory import QuinticSegment
@@ -90,27 +91,6 @@ class ApaSchedule:
             raise ValueError("need switch_time + 2 brake_settle_time < phase2_end <= final_time")
         if self.brake_settle_time <= 0.0:
             raise ValueError("brake_settle_time must be > 0")
-
-
-@dataclass(frozen=True)
-class BrakeRequest:
-    """A call of ``/uarm/<joint>/brake`` the node must make."""
-
-    joint: str
-    engage: bool
-
-
-@dataclass
-class ControlOutput:
-    """What to publish for one plant state."""
-
-    torque: list[float]
-    phase: Phase
-    reference_joints: tuple[str, ...]
-    reference_position: list[float]
-    reference_velocity: list[float]
-    brake_requests: list[BrakeRequest] = field(default_factory=list)
-    guarded: bool = False
 
 
 @dataclass

@@ -17,7 +17,7 @@ import numpy as np
 from ..contract import Phase
 from ..models import RobotModel
 from ..models.base import FloatArray
-from .apa import ControlOutput
+from .program import ControlOutput
 from .run_state import RunState
 from .tracking import TrackingSchedule
 

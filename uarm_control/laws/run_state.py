@@ -2,6 +2,8 @@
 its first state, phase 1 while running, 3 from its final time on, 255 once faulted."""
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from ..contract import Phase
 
 __all__ = ["RunState"]
@@ -12,6 +14,8 @@ class RunState:
 
     #: No brake requests are ever made.
     brake_joints: tuple[str, ...] = ()
+    #: No fixed final set-points (the reference moves on).
+    targets: Sequence[float] | None = None
 
     def _clear_run_state(self) -> None:
         self.t0: float | None = None
@@ -31,7 +35,7 @@ class RunState:
         return Phase.DONE if self.done else Phase.PHASE1
 
     def confirm(self, joint: str, success: bool, message: str) -> None:
-        """No brake requests are ever made; present for the controller node's interface."""
+        """No brake requests are ever made (:class:`~uarm_control.laws.program.ControlProgram`)."""
 
     def fault(self, reason: str) -> None:
         """Stop from outside (a supervision rule of the node): zero torque, phase 255."""

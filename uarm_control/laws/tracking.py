@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike
 from ..contract import Phase
 from ..models import RobotModel
 from ..synthesis.robotic_hinf import RoboticHinfDesign
-from .apa import ControlOutput
+from .program import ControlOutput
 from .run_state import RunState
 from .trajectory import QuinticSegment
 

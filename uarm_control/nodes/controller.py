@@ -58,8 +58,8 @@ from ..contract import (
     Phase,
     brake_service,
 )
-from ..laws.apa import ControlOutput
 from ..laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
+from ..laws.program import ControlOutput, ControlProgram
 from ..laws.supervision import FaultReason, PlantWatch, SilenceClock
 from ..sim.lockstep import ActuatorStatus, StampGate, actuator_fault, requests_registered
 from ..wire import ArrayWriter, JointStateData, JointStateWriter
@@ -108,7 +108,7 @@ class ControllerNode(ContractNode):
         super().__init__(NODE_NAME, **node_options)
         p = declare_parameters(self, CONTROLLER_PARAMETERS)
         self.law: str = p["law"]
-        self.experiment = controller_experiment_from(p)
+        self.experiment: ControlProgram = controller_experiment_from(p)
         self.autostart = bool(p["autostart"])
         self.hold_after_done = bool(p["hold_after_done"])
         self.start_after_subscribers = int(p["start_after_subscribers"])
