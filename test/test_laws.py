@@ -17,6 +17,7 @@ from uarm_control.laws import (
     QuinticSegment,
     computed_torque,
     disturbance_profile,
+    load_law,
     tau_d1,
     tau_d2,
 )
@@ -171,3 +172,12 @@ def test_computed_torque_guard_matches_the_partition_guard():
         tau_prime = 1.0 + 20.0 * (0.0 - qd[1]) + 20.0 * (2.8 - q[1]) + 0.1
         assert law.torque[0] == pytest.approx(part.M_bar[0, 0] * tau_prime + part.b_bar[0], rel=1e-12)
         assert law.guarded == part.guarded == (floor > 0.0)
+
+
+def test_ct_with_a_design_file_runs_the_gains_the_design_was_made_for(design_file):
+    """``ct`` given a design file takes its K_p, K_v from it (the same loop the robust laws close):
+    for seed 000's design, Table 2 (typed again; phase-1 K_v as docs/assumptions.md reads it)."""
+    gains = load_law("ct", str(design_file), 1e-3).gains
+    assert (gains[1].Kp, gains[1].Kv) == ((20.0,), (20.0,))
+    assert (gains[2].Kp, gains[2].Kv) == ((10.0, 20.0), (5.0, 20.0))
+    assert load_law("ct", str(design_file), 1e-3).robust == {1: None, 2: None}

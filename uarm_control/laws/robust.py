@@ -20,8 +20,8 @@ from ..contract import APA_LAWS, COMPUTED_TORQUE
 from ..models.base import FloatArray
 from ..synthesis.design_file import (
     DiscreteController,
+    design_gains,
     load_discrete_controller,
-    read_design_file,
 )
 from .computed_torque import PdGains
 
@@ -123,10 +123,8 @@ def load_law(law: str, design_file: str, period: float, kv_phase1: float | None 
             raise ValueError(f"law {law!r} needs design_file (write one with 'design --json PATH')")
         return LawSetup(default_gains(kv_phase1), no_robust)
     if law == COMPUTED_TORQUE:
-        phases = read_design_file(design_file)["phases"]
-        gains = {ph: PdGains.of(phases[str(ph)]["parameters"]["Kp"], phases[str(ph)]["parameters"]["Kv"])
-                 for ph in PHASES}
-        return LawSetup(gains, no_robust)
+        designed = design_gains(design_file)
+        return LawSetup({ph: PdGains.of(*designed[ph]) for ph in PHASES}, no_robust)
     robust: dict[int, RobustController | None]
     gains, robust = {}, {}
     for phase in PHASES:

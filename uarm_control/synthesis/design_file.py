@@ -48,7 +48,7 @@ from .lti import SS, lft_lower
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SIGN_CONVENTION", "DesignFileError",
            "design_to_dict", "design_file_text", "write_design_file", "read_design_file", "validate_design",
-           "DiscreteController", "load_discrete_controller",
+           "DiscreteController", "load_discrete_controller", "design_gains",
            "available_controllers", "CONTRACT_METHOD_KEYS", "PHASE_JOINTS"]
 
 FORMAT = "uarm_control-design"
@@ -376,6 +376,18 @@ def _check_closed_loop(pdat: dict, A: np.ndarray, B: np.ndarray, C: np.ndarray, 
     if not radius < 1.0:
         raise DesignFileError(f"controller {method!r} phase {phase} does not stabilize its stored discrete plant "
                               f"(closed-loop spectral radius {radius:.4g} >= 1): refusing to run it")
+
+
+def design_gains(path: str | os.PathLike) -> dict[int, tuple[list[float], list[float]]]:
+    """``{phase: (Kp, Kv)}``: the computed-torque gains each phase's controllers were designed for.
+
+    Raises
+    ------
+    DesignFileError
+        As :func:`read_design_file`.
+    """
+    phases = read_design_file(path)["phases"]
+    return {int(ph): (p["parameters"]["Kp"], p["parameters"]["Kv"]) for ph, p in sorted(phases.items())}
 
 
 def available_controllers(path: str | os.PathLike) -> list[tuple[int, str]]:
