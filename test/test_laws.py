@@ -151,6 +151,17 @@ def test_apa_waits_for_a_late_confirmation_and_faults_on_refusal():
     assert out.phase == Phase.FAULT and out.torque == [0.0, 0.0, 0.0] and "jammed" in exp.fault_reason
 
 
+def test_a_fault_before_the_first_state_gives_zero_torque_in_phase_255():
+    """A supervision fault can come before the experiment's first state (the plant gone while the
+    controller waits): every state is then answered with zero torque in phase 255, no brake call
+    (before: a TypeError from the missing start time)."""
+    exp = ApaExperiment(build_model("uarm2"), GAINS)
+    exp.fault("plant gone")
+    out = exp.step(0.0, np.zeros(3), np.zeros(3))
+    assert out.phase == Phase.FAULT and out.torque == [0.0, 0.0, 0.0] and out.brake_requests == []
+    assert exp.phase == Phase.FAULT and exp.fault_reason == "plant gone"
+
+
 def test_schedule_validation():
     with pytest.raises(ValueError):
         ApaSchedule(switch_time=0.3)

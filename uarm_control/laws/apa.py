@@ -235,6 +235,8 @@ class ApaExperiment:
         the caller should answer this state once it has (call :meth:`confirm`, then ``step``
         again with the same state).
         """
+        if self.stage == Stage.FAULT:  # zero torque from the fault on (also one made while idle)
+            return ControlOutput([0.0, 0.0, 0.0], Phase.FAULT, (), [], [], [])
         q = [float(x) for x in q]
         qd = [float(x) for x in qd]
         requests: list[BrakeRequest] = []
@@ -245,8 +247,7 @@ class ApaExperiment:
             self._request(J3, True, t, requests)   # phase 1 needs joint 3 locked ...
             self._request(J2, False, t, requests)  # ... and joint 2 free
             self.stage = Stage.PHASE1
-        # set on leaving IDLE; None only if fault() came while idle, and then this raises TypeError as before
-        t0 = cast(float, self.t0)
+        t0 = cast(float, self.t0)  # set on leaving IDLE
         elapsed = t - t0
         if self.stage == Stage.PHASE1:
             settled = self._settled((J2, J3), t)
