@@ -29,6 +29,11 @@ _FULL = K.INTEGRATE | K.SENSE | K.CHECK
 _FINISH = K.SENSE | K.CHECK
 
 
+#: The kernel state's blocks (:data:`uarm_control.kernels.S_Q` …), three joints each.
+_Q, _QD, _LAG, _PREV, _EST, _POS, _VEL, _APPLIED = (
+    slice(offset, offset + 3) for offset in (K.S_Q, K.S_QD, K.S_LAG, K.S_PREV, K.S_EST, K.S_POS, K.S_VEL, K.S_APPLIED))
+
+
 def supports(rig: RigSimulator) -> bool:
     """Whether the rig's model has a kernel (the three-link relative-angle planar chain, no kinks)."""
     constants = getattr(rig.model, "kernel_constants", None)
@@ -83,18 +88,18 @@ class CompiledPeriod:
         """One period: ``RigSimulator._integrate`` then ``_check_state`` (raising what they raise)."""
         drive, s, u = rig.drive, self.s, self.u
         target = drive.target(command, tau_d, rig._motor_mask_list)
-        u[0:3] = target
+        u[_Q] = target
         if tau_d is not None and not drive.motor_disturbance:
-            u[3:6] = tau_d
+            u[_QD] = tau_d
             u[6] = 1.0
         else:
             u[6] = 0.0
-        s[0:3] = rig._q
-        s[3:6] = rig._qd
+        s[_Q] = rig._q
+        s[_QD] = rig._qd
         constant = self.constant
         if not constant:
-            s[6:9] = drive.torque
-            s[21:24] = 0.0
+            s[_LAG] = drive.torque
+            s[_APPLIED] = 0.0
         noise, row = rig._noise.peek() if self._noisy else (self._no_noise, 0)
         nsub = rig.substeps
         pending = rig._pending
@@ -119,45 +124,45 @@ class CompiledPeriod:
         if status == K.NOT_POSITIVE_DEFINITE:
             raise np.linalg.LinAlgError("matrix is not positive definite")
         if not constant:
-            drive.torque = s[6:9].tolist()
-        rig._q = s[0:3].tolist()
-        rig._qd = s[3:6].tolist()
+            drive.torque = s[_LAG].tolist()
+        rig._q = s[_Q].tolist()
+        rig._qd = s[_QD].tolist()
         rig.step_index += 1
-        rig._applied = target if constant else [a / nsub for a in s[21:24].tolist()]
+        rig._applied = target if constant else [a / nsub for a in s[_APPLIED].tolist()]
         if status == K.OK:
-            rig._measured_position = s[15:18].tolist()
-            rig._measured_velocity = s[18:21].tolist()
+            rig._measured_position = s[_POS].tolist()
+            rig._measured_velocity = s[_VEL].tolist()
             return
         self._raise(status, rig)
 
     def sense(self, rig: RigSimulator) -> None:
         """``RigSimulator._sense``: the encoder reading and velocity estimate of the current state."""
         s = self.s
-        s[0:3] = rig._q
-        s[3:6] = rig._qd
+        s[_Q] = rig._q
+        s[_QD] = rig._qd
         noise, row = rig._noise.peek() if self._noisy else (self._no_noise, 0)
         status = K.rig_period(s, self.u, self.p, rig.held, noise, row, 0, K.SENSE)
         if self._noisy:
             rig._noise.skip()
         if status != K.OK:
             self._raise(status, rig)
-        rig._measured_position = s[15:18].tolist()
-        rig._measured_velocity = s[18:21].tolist()
+        rig._measured_position = s[_POS].tolist()
+        rig._measured_velocity = s[_VEL].tolist()
 
     def reset_velocity(self, position: Sequence[float]) -> None:
         """``VelocityEstimator.reset``: start from reading ``position`` with a zero estimate."""
-        self.s[9:12] = position
-        self.s[12:15] = 0.0
+        self.s[_PREV] = position
+        self.s[_EST] = 0.0
 
     @staticmethod
     def _apply_due_events(rig: RigSimulator) -> None:
         compiled = rig._compiled
         assert compiled is not None  # called only from advance(), which the rig calls as rig._compiled
         s = compiled.s
-        rig._q, rig._qd = s[0:3].tolist(), s[3:6].tolist()
+        rig._q, rig._qd = s[_Q].tolist(), s[_QD].tolist()
         rig._apply_due_events()
-        s[0:3] = rig._q
-        s[3:6] = rig._qd
+        s[_Q] = rig._q
+        s[_QD] = rig._qd
 
     def _raise(self, status: int, rig: RigSimulator) -> None:
         """The exception the reference raises for ``status`` (same type and message)."""
