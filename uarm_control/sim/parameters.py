@@ -5,6 +5,7 @@ the ROS-free experiment does the same with the same values, so both run the same
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -140,6 +141,16 @@ def brake_list(text: str, joint_names: Sequence[str]) -> list[str]:
     return entries
 
 
+#: How a plant parameter becomes its :class:`RigConfig` field, by the field's declared type: every
+#: field of the rig's configuration that is a plant parameter (``model`` and ``kernel`` apart).
+_CONVERTERS: dict[str, Any] = {
+    "float": lambda value, name: float(value), "float | None": lambda value, name: float(value),
+    "int": _whole, "int | None": lambda value, name: int(value), "bool": lambda value, name: bool(value),
+    "str": lambda value, name: str(value), "tuple[float, ...] | None": lambda value, name: tuple(value)}
+_RIG_FIELDS = {f.name: _CONVERTERS[str(f.type)] for f in dataclasses.fields(RigConfig)
+               if f.name not in ("model", "kernel", "velocity_from_encoder")}
+
+
 def rig_from(values: Mapping[str, Any]) -> RigSimulator:
     """The rig of the plant parameters ``values`` (``model`` and every :func:`plant_parameter_specs` name).
 
@@ -162,21 +173,7 @@ def rig_from(values: Mapping[str, Any]) -> RigSimulator:
     if not all(math.isfinite(x) and abs(x) <= MAX_INITIAL_POSITION for x in initial):
         raise ValueError(f"initial_positions must be finite and within ±2π rad, got {values['initial_positions']}")
     brakes = brake_list(values["brakes_engaged"], expected_names)
-    config = RigConfig(
-        model=model_name, rate_hz=float(values["rate_hz"]), substeps=int(values["substeps"]),
-        ideal=bool(values["ideal"]), gravity=float(values["gravity"]), payload_mass=float(values["payload_mass"]),
-        link_mass_scale=tuple(values["link_mass_scale"]), link_inertia_scale=tuple(values["link_inertia_scale"]),
-        friction_viscous=tuple(values["friction_viscous"]), friction_coulomb=tuple(values["friction_coulomb"]),
-        friction_static=tuple(values["friction_static"]),
-        friction_stribeck_velocity=float(values["friction_stribeck_velocity"]),
-        torque_limit=tuple(values["torque_limit"]), encoder_resolution=float(values["encoder_resolution"]),
-        encoder_noise=float(values["encoder_noise"]), noise_seed=_whole(values["noise_seed"], "noise_seed"),
-        command_delay=_whole(values["command_delay"], "command_delay"),
-        actuator_time_constant=float(values["actuator_time_constant"]),
-        amplifier_deadzone=tuple(values["amplifier_deadzone"]), disturbance_input=str(values["disturbance_input"]),
-        velocity_cutoff_hz=float(values["velocity_cutoff_hz"]),
-        brake_engage_delay=float(values["brake_engage_delay"]),
-        brake_release_delay=float(values["brake_release_delay"]), max_velocity=float(values["max_velocity"]),
-        kernel=str(values.get("kernel", AUTO)))
+    config = RigConfig(model=model_name, kernel=str(values.get("kernel", AUTO)),
+                       **{name: convert(values[name], name) for name, convert in _RIG_FIELDS.items()})
     return RigSimulator(config, configuration=values["configuration"], brakes_engaged=brakes,
                         initial_positions=initial)
