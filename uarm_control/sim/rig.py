@@ -28,8 +28,9 @@ command into the applied torque (delay, deadzone, saturation, lag; the disturban
 amplifier with ``disturbance_input: motor``); the encoder reads the true position plus seeded
 Gaussian noise, quantized.
 
-(Size: about 480 lines, one class whose hot path — advance, substeps, RK4, sensing, the emergency
-stop — is kept in one place; its settings and input checks are in :mod:`.config`.)
+(Size: about 590 lines, one class whose hot path — advance, substeps, RK4, sensing, the emergency
+stop — is kept in one place; its settings and input checks are in :mod:`.config`. Over the
+450-line limit of issue 23 until the rig's parameters and state become objects of their own.)
 """
 from __future__ import annotations
 
