@@ -49,6 +49,7 @@ class PlantServices(Node):
             self.create_service(SetBool, motor_service(joint), partial(self._on_motor, index),
                                 qos_profile=SERVICE_QOS, callback_group=group)
         self.create_service(Trigger, RESET_SERVICE, self._on_reset, qos_profile=SERVICE_QOS, callback_group=group)
+        self._closing = False
         self._executor = MultiThreadedExecutor(num_threads=max(4, plant.n + 1), context=plant.context)
         self._executor.add_node(self)
         self._thread = threading.Thread(target=self._spin, name=SERVICES_NODE_NAME, daemon=True)
@@ -59,6 +60,12 @@ class PlantServices(Node):
             self._executor.spin()
         except (ExternalShutdownException, rclpy.executors.ShutdownException):
             pass
+        except Exception:  # noqa: BLE001
+            # rclpy's executor shutdown can destroy a guard condition under a running handler
+            # ("InvalidHandle: ... destruction was requested", seen once at a test's teardown):
+            # harmless while closing, a real error otherwise
+            if not self._closing:
+                raise
 
     def _on_brake(self, joint: int, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         response.success, response.message = self.plant.set_brake(joint, bool(request.data))
@@ -73,6 +80,7 @@ class PlantServices(Node):
         return response
 
     def close(self) -> None:
+        self._closing = True
         self._executor.shutdown(timeout_sec=1.0)
         self._thread.join(timeout=2.0)
         self.destroy_node()
