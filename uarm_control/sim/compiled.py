@@ -32,6 +32,8 @@ _FINISH = K.SENSE | K.CHECK
 #: The kernel state's blocks (:data:`uarm_control.kernels.S_Q` …), three joints each.
 _Q, _QD, _LAG, _PREV, _EST, _POS, _VEL, _APPLIED = (
     slice(offset, offset + 3) for offset in (K.S_Q, K.S_QD, K.S_LAG, K.S_PREV, K.S_EST, K.S_POS, K.S_VEL, K.S_APPLIED))
+#: The kernel inputs' blocks (:data:`uarm_control.kernels.U_TARGET`, ``U_EXTERNAL``).
+_TARGET, _EXTERNAL = slice(K.U_TARGET, K.U_TARGET + 3), slice(K.U_EXTERNAL, K.U_EXTERNAL + 3)
 
 
 def supports(rig: RigSimulator) -> bool:
@@ -88,12 +90,12 @@ class CompiledPeriod:
         """One period: ``RigSimulator._integrate`` then ``_check_state`` (raising what they raise)."""
         drive, s, u = rig.drive, self.s, self.u
         target = drive.target(command, tau_d, rig._motor_mask_list)
-        u[_Q] = target
+        u[_TARGET] = target
         if tau_d is not None and not drive.motor_disturbance:
-            u[_QD] = tau_d
-            u[6] = 1.0
+            u[_EXTERNAL] = tau_d
+            u[K.U_HAS_EXTERNAL] = 1.0
         else:
-            u[6] = 0.0
+            u[K.U_HAS_EXTERNAL] = 0.0
         s[_Q] = rig._q
         s[_QD] = rig._qd
         constant = self.constant
