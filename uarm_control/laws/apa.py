@@ -236,7 +236,7 @@ class ApaExperiment:
         again with the same state).
         """
         if self.stage == Stage.FAULT:  # zero torque from the fault on (also one made while idle)
-            return ControlOutput([0.0, 0.0, 0.0], Phase.FAULT, (), [], [], [])
+            return ControlOutput.faulted(3)
         q = [float(x) for x in q]
         qd = [float(x) for x in qd]
         requests: list[BrakeRequest] = []
@@ -279,7 +279,7 @@ class ApaExperiment:
         if self.stage in (Stage.PHASE2, Stage.DONE) and elapsed + _EPS >= self.schedule.final_time:
             self.stage = Stage.DONE
         if self.stage == Stage.FAULT:
-            return ControlOutput([0.0, 0.0, 0.0], Phase.FAULT, (), [], [], requests)
+            return ControlOutput.faulted(3, requests)
         output = self._phase1(q, qd, t) if self.stage in (Stage.PHASE1, Stage.BRAKE2) else self._phase2(q, qd, t)
         output.brake_requests = requests
         return output

@@ -60,9 +60,9 @@ class OutputFeedbackExperiment(RunState):
         return {}, (self.joints[self.actuated],)
 
     def step(self, t: float, q: Sequence[float] | FloatArray, qd: Sequence[float] | FloatArray) -> ControlOutput:
-        torque = [0.0] * len(self.joints)
         if self.fault_reason:
-            return ControlOutput(torque, Phase.FAULT, (), [], [])
+            return ControlOutput.faulted(len(self.joints))
+        torque = [0.0] * len(self.joints)
         if self.t0 is None:
             self.t0 = t
         if t - self.t0 + _EPS >= self.schedule.final_time:

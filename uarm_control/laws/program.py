@@ -41,6 +41,11 @@ class ControlOutput:
     brake_requests: list[BrakeRequest] = field(default_factory=list)
     guarded: bool = False
 
+    @classmethod
+    def faulted(cls, n: int, brake_requests: list[BrakeRequest] | None = None) -> ControlOutput:
+        """Phase 255: zero torque on all ``n`` joints, no reference (and the brake calls still due)."""
+        return cls([0.0] * n, Phase.FAULT, (), [], [], brake_requests or [])
+
 
 class Schedule(Protocol):
     """A program's times (plant s from its first state)."""

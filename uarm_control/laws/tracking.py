@@ -207,7 +207,7 @@ class TrackingExperiment(RunState):
         q = [float(x) for x in q]
         qd = [float(x) for x in qd]
         if self.fault_reason:
-            return ControlOutput([0.0] * len(self.joints), Phase.FAULT, (), [], [])
+            return ControlOutput.faulted(len(self.joints))
         if self.t0 is None:
             self.t0 = t
             self.reference = self.reference_factory(q, qd)
