@@ -79,12 +79,6 @@ def test_nothing_below_the_nodes_imports_rclpy():
 
 
 # -- no import circles between modules (issue 23.3; imports under TYPE_CHECKING count) ------------------------
-#: The circles left, each until the change named: sim.compiled reads the rig's private state and
-#: calls back into it (its type-only import of RigSimulator) until the rig has a parameters and a
-#: state object (issue 23.1). The test fails when a circle is added and when one of these is gone.
-KNOWN_CIRCLES = [["uarm_control.sim.compiled", "uarm_control.sim.rig"]]
-
-
 def _module_name(path: Path, root: Path) -> str:
     parts = list(path.relative_to(root).with_suffix("").parts)
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
@@ -138,8 +132,9 @@ def import_circles(package: Path) -> list[list[str]]:
     return sorted(circles)
 
 
-def test_no_import_circles_but_the_known_ones():
-    assert import_circles(PACKAGE) == KNOWN_CIRCLES
+def test_no_import_circles():
+    """Type-only imports count: a circle of any kind is one module's idea split over two."""
+    assert import_circles(PACKAGE) == []
 
 
 def test_the_circle_check_finds_a_type_only_circle(tmp_path):
@@ -151,3 +146,48 @@ def test_the_circle_check_finds_a_type_only_circle(tmp_path):
     (package / "sub" / "b.py").write_text("from . import a\n")
     (package / "c.py").write_text("from .sub.a import x\n")
     assert import_circles(package) == [["uarm_control.sub.a", "uarm_control.sub.b"]]
+
+
+def _private_reads(source: str) -> list[str]:
+    """``x._name`` where ``x`` is not ``self`` or ``cls``, and ``from m import _name``: a private
+    name used outside the object or module that owns it."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+            if not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
+                found.append(f"{node.lineno}: {ast.unparse(node)}")
+        elif isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            found += [f"{node.lineno}: import {a.name}" for a in node.names
+                      if a.name.startswith("_") and not a.name.startswith("__")]
+    return found
+
+
+def test_no_private_name_is_read_across_objects_or_modules():
+    found = {str(path.relative_to(ROOT)): hits for path in sorted(PACKAGE.rglob("*.py"))
+             if (hits := _private_reads(path.read_text()))}
+    assert found == {}
+
+
+def test_the_private_read_check_finds_one():
+    assert _private_reads("rig._q = 1\nself._q = 2\n") == ["1: rig._q"]
+    assert _private_reads("from .rig import _BrakeEvent, RigSimulator\n") == ["1: import _BrakeEvent"]
+    assert _private_reads("self.drive._decay\n") == ["1: self.drive._decay"]
+
+
+#: The one module allowed over the size limit: numba caches compiled functions per file, so the
+#: kernels stay in one.
+LONG_MODULES = {"uarm_control/kernels.py"}
+MODULE_LINES, FUNCTION_LINES = 450, 100
+
+
+def test_no_module_over_450_lines_and_no_function_over_100():
+    too_long = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        name, source = str(path.relative_to(ROOT)), path.read_text()
+        if source.count("\n") > MODULE_LINES and name not in LONG_MODULES:
+            too_long.append(f"{name}: {source.count(chr(10))} lines")
+        too_long += [f"{name}: {node.name}() {node.end_lineno - node.lineno + 1} lines"
+                     for node in ast.walk(ast.parse(source))
+                     if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                     and node.end_lineno is not None and node.end_lineno - node.lineno + 1 > FUNCTION_LINES]
+    assert too_long == []

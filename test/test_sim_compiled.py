@@ -126,7 +126,7 @@ def test_an_emergency_stop_happens_at_the_same_period_with_the_same_cause():
 
 def test_a_state_the_encoder_cannot_count_raises_like_the_reference():
     for sim in _pair({}, configuration="AAA"):
-        sim._q = [np.inf, 0.0, 0.0]  # a corrupted state (not reachable through the API)
+        sim.state.block(sim.state.layout.Q)[0] = np.inf  # a corrupted state (not reachable through the API)
         with pytest.raises(OverflowError, match="cannot convert float infinity to integer"):
             sim.step([0.0, 0.0, 0.0])
         assert sim.estop_cause == "OverflowError: cannot convert float infinity to integer"

@@ -13,7 +13,7 @@ from uarm_control.models.flexible_joint import (
     FlexibleJointParameters,
 )
 from uarm_control.sim.config import DEFAULT_ENCODER_RESOLUTION, RigConfig
-from uarm_control.sim.nonidealities import VelocityEstimator, quantize
+from uarm_control.sim.nonidealities import filtered_velocity, quantize
 from uarm_control.sim.rig import RigSimulator, solve_spd
 
 RNG = np.random.default_rng(7)
@@ -183,12 +183,13 @@ def test_encoder_quantization_and_velocity_estimate():
     assert worst > 0.2 * noise     # the quantization is visible: the estimate is not the true velocity
 
 
-def test_velocity_estimator_tracks_a_ramp():
-    est = VelocityEstimator(1, 1e-3, 100.0)
-    est.reset(np.zeros(1))
+def test_velocity_filter_tracks_a_ramp():
+    alpha = math.exp(-2.0 * math.pi * 100.0 * 1e-3)  # 100 Hz at 1 kHz
+    v, previous = [0.0], [0.0]
     for k in range(1, 200):
-        v = est.update(np.array([0.5 * k * 1e-3]))
-    assert v[0] == pytest.approx(0.5, rel=1e-9)
+        reading = [0.5 * k * 1e-3]
+        v, previous = filtered_velocity(alpha, 1e3, v, reading, previous), reading
+    assert v[0] == pytest.approx(0.5, rel=1e-9)  # 1 - alpha**199 of the slope: 0.5 to 1e-9
     assert quantize(np.array([0.26]), 0.1)[0] == pytest.approx(0.3)
 
 
@@ -241,3 +242,36 @@ def test_solve_spd_against_numpy():
         assert np.allclose(solve_spd(A.tolist(), b.tolist()), np.linalg.solve(A, b), rtol=1e-12)
     with pytest.raises(np.linalg.LinAlgError):
         solve_spd([[1.0, 2.0], [2.0, 1.0]], [1.0, 1.0])
+
+
+@pytest.mark.parametrize("model", ["uarm2", "chen2link", "flexible_joint"])
+def test_the_plant_nodes_defaults_are_the_rigs_own(model):
+    """One default per parameter: the node's declared defaults make the rig a bare RigConfig makes."""
+    import dataclasses
+
+    from uarm_control.sim.parameters import plant_parameter_defaults, rig_from
+    from uarm_control.sim.params import rig_params
+
+    declared = rig_from(plant_parameter_defaults(model)).params
+    bare = rig_params(RigConfig(model=model))
+    fields = [f.name for f in dataclasses.fields(bare) if f.name not in ("config", "model")]
+    assert {f: getattr(declared, f) for f in fields} == {f: getattr(bare, f) for f in fields}
+    q = np.linspace(0.1, 0.4, bare.n)
+    assert np.array_equal(declared.model.mass_matrix(q), bare.model.mass_matrix(q))
+
+
+def test_the_parameters_are_frozen_and_the_state_is_in_the_kernels_layout():
+    import dataclasses
+
+    from uarm_control import kernels
+
+    sim = RigSimulator(RigConfig(), configuration="AAA")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sim.params.substeps = 3  # type: ignore[misc]
+    for _ in range(5):
+        sim.step([0.2, -0.1, 0.05])
+    s, m = sim.state.s, sim.measurement()
+    assert s.size == kernels.S_SIZE
+    assert s[kernels.S_Q:kernels.S_Q + 3].tolist() == sim.q.tolist() and sim.q.any()
+    assert s[kernels.S_POS:kernels.S_POS + 3].tolist() == m.position.tolist()
+    assert s[kernels.S_APPLIED:kernels.S_APPLIED + 3].tolist() == m.effort.tolist() == [0.2, -0.1, 0.05]

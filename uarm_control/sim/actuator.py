@@ -24,7 +24,8 @@ from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ["DISTURBANCE_INPUTS", "EXTERNAL", "MOTOR", "DriveSettings", "Drive", "deadzone"]
+__all__ = ["DISTURBANCE_INPUTS", "EXTERNAL", "MOTOR", "DriveSettings", "deadzone", "empty_delay_line",
+           "substep_torque", "target_torque"]
 
 EXTERNAL, MOTOR = "external", "motor"
 DISTURBANCE_INPUTS = (EXTERNAL, MOTOR)
@@ -64,56 +65,50 @@ class DriveSettings:
         if self.disturbance_input not in DISTURBANCE_INPUTS:
             raise ValueError(f"disturbance_input must be one of {DISTURBANCE_INPUTS}, got {self.disturbance_input!r}")
 
-
-class Drive:
-    """The drives' state (delay line, lagged torque) and one period's torque profile."""
-
-    def __init__(self, settings: DriveSettings, substep: float) -> None:
-        self.settings = settings
-        self.n = n = len(settings.torque_limit)
-        self._limit = list(settings.torque_limit)
-        self._deadzone = list(settings.deadzone) or [0.0] * n
-        self._motor_disturbance = settings.disturbance_input == MOTOR
-        self._ideal = settings.command_delay == 0 and settings.time_constant == 0.0 and not any(self._deadzone)
-        T = settings.time_constant
-        if T > 0.0:
-            self._decay = math.exp(-substep / T)
-            self._mean_weight = (T / substep) * (1.0 - self._decay)  # mean of e^{-t/T} over a substep
-        else:
-            self._decay = self._mean_weight = 0.0
-        self.reset()
-
     @property
     def motor_disturbance(self) -> bool:
         """Whether the disturbance enters at the amplifier (``disturbance_input: motor``)."""
-        return self._motor_disturbance
+        return self.disturbance_input == MOTOR
 
     @property
     def ideal(self) -> bool:
         """No delay, no lag, no deadzone: the torque is the saturated command, constant over a period."""
-        return self._ideal
+        return self.command_delay == 0 and self.time_constant == 0.0 and not any(self.deadzone)
 
-    def reset(self) -> None:
-        self._queue: deque[list[float]] = deque([[0.0] * self.n for _ in range(self.settings.command_delay)])
-        self.torque = [0.0] * self.n  # the lagged motor torque now
+    def lag_constants(self, substep: float) -> tuple[float, float]:
+        """``(e^{−h/T_a}, (T_a/h)(1 − e^{−h/T_a}))`` for substeps of ``h`` s: the lag's decay over a
+        substep and the mean of ``e^{−t/T_a}`` over it (both 0 without lag)."""
+        T = self.time_constant
+        if T > 0.0:
+            decay = math.exp(-substep / T)
+            return decay, (T / substep) * (1.0 - decay)
+        return 0.0, 0.0
 
-    def target(self, command: Sequence[float], disturbance: Sequence[float] | None,
-               enabled: Sequence[float]) -> list[float]:
-        """Feed this period's command; returns the amplifier's saturated target torque τ* per joint."""
-        if self.settings.command_delay:
-            self._queue.append(list(command))
-            command = self._queue.popleft()
-        if self._motor_disturbance and disturbance is not None:
-            command = [c + d for c, d in zip(command, disturbance)]
-        dz, limit = self._deadzone, self._limit
-        return [min(max(deadzone(c, dz[i]) * enabled[i], -limit[i]), limit[i]) for i, c in enumerate(command)]
 
-    def substep_torque(self, target: list[float]) -> list[float]:
-        """The mean torque over the next substep, advancing the lag by one substep."""
-        if self._decay == 0.0:
-            self.torque = list(target)
-            return self.torque
-        decay, weight = self._decay, self._mean_weight
-        previous = self.torque
-        self.torque = [t + (p - t) * decay for t, p in zip(target, previous)]
-        return [t + (p - t) * weight for t, p in zip(target, previous)]
+def empty_delay_line(settings: DriveSettings) -> deque[list[float]]:
+    """The delay line at start: ``command_delay`` periods of zero command."""
+    n = len(settings.torque_limit)
+    return deque([[0.0] * n for _ in range(settings.command_delay)])
+
+
+def target_torque(settings: DriveSettings, delay_line: deque[list[float]], command: Sequence[float],
+                  disturbance: Sequence[float] | None, enabled: Sequence[float]) -> list[float]:
+    """Feed this period's command through ``delay_line`` (advanced in place); returns the amplifier's
+    saturated target torque τ* per joint."""
+    if settings.command_delay:
+        delay_line.append(list(command))
+        command = delay_line.popleft()
+    if settings.disturbance_input == MOTOR and disturbance is not None:
+        command = [c + d for c, d in zip(command, disturbance)]
+    dz, limit = settings.deadzone or (0.0,) * len(command), settings.torque_limit
+    return [min(max(deadzone(c, dz[i]) * enabled[i], -limit[i]), limit[i]) for i, c in enumerate(command)]
+
+
+def substep_torque(target: list[float], lag: list[float], decay: float, weight: float) -> list[float]:
+    """The mean torque over the next substep; advances the lagged torque ``lag`` by one substep in place."""
+    if decay == 0.0:
+        lag[:] = target
+        return list(target)
+    mean = [t + (p - t) * weight for t, p in zip(target, lag)]
+    lag[:] = [t + (p - t) * decay for t, p in zip(target, lag)]
+    return mean

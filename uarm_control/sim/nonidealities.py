@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["EncoderNoise", "quantize", "VelocityEstimator"]
+__all__ = ["EncoderNoise", "filtered_velocity", "quantize"]
 
 
 class EncoderNoise:
@@ -68,36 +68,15 @@ def quantize(position: Sequence[float], resolution: float) -> list[float]:
     return [round(x / resolution) * resolution for x in position]
 
 
-class VelocityEstimator:
-    """The rig's velocity measurement: backward difference of encoder readings, low-pass filtered.
+def filtered_velocity(alpha: float, inverse_period: float, estimate: Sequence[float], position: Sequence[float],
+                      previous: Sequence[float]) -> list[float]:
+    """The rig's velocity measurement: the backward difference of encoder readings, low-pass filtered.
 
     .. math::  v_k = \\alpha v_{k-1} + (1-\\alpha)\\,\\frac{y_k - y_{k-1}}{T},\\qquad
                \\alpha = e^{-2\\pi f_c T}
 
-    ``cutoff_hz <= 0`` disables the filter (plain backward difference). Works on plain lists:
-    it runs once per plant period.
+    (``α = 0``: no filter, the plain backward difference.) ``estimate`` is ``v_{k−1}``, ``position``
+    ``y_k``, ``previous`` ``y_{k−1}``, ``inverse_period`` ``1/T``; returns ``v_k`` per joint.
     """
-
-    def __init__(self, n: int, period: float, cutoff_hz: float) -> None:
-        if period <= 0.0:
-            raise ValueError("sample period must be > 0")
-        self.period = float(period)
-        self.alpha = math.exp(-2.0 * math.pi * cutoff_hz * period) if cutoff_hz > 0.0 else 0.0
-        self._previous = [0.0] * n
-        self._estimate = [0.0] * n
-
-    def reset(self, position: Sequence[float], velocity: Sequence[float] | None = None) -> None:
-        """Start from reading ``position`` with estimate ``velocity`` (default zero)."""
-        self._previous = [float(x) for x in position]
-        self._estimate = [0.0] * len(self._previous) if velocity is None else [float(v) for v in velocity]
-
-    def update(self, position: Sequence[float]) -> list[float]:
-        """Feed the reading of the next sample; returns the new velocity estimate."""
-        a, b, inv = self.alpha, 1.0 - self.alpha, 1.0 / self.period
-        self._estimate = [a * v + b * (y - p) * inv for v, y, p in zip(self._estimate, position, self._previous)]
-        self._previous = [float(y) for y in position]
-        return list(self._estimate)
-
-    @property
-    def estimate(self) -> list[float]:
-        return list(self._estimate)
+    a, b = alpha, 1.0 - alpha
+    return [a * v + b * (y - p) * inverse_period for v, y, p in zip(estimate, position, previous)]

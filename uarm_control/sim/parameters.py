@@ -23,7 +23,8 @@ from ..contract import (
 from ..kernels import AUTO
 from ..models import build_model, default_payload
 from .actuator import EXTERNAL, MOTOR
-from .config import DEFAULT_ENCODER_RESOLUTION, RigConfig
+from .config import RigConfig
+from .params import rig_params
 from .rig import RigSimulator
 
 #: Largest |initial position| (rad): one revolution either way, the range of a revolute joint's
@@ -45,6 +46,9 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
     """Parameters of ``uarm_plant`` after ``model`` (their defaults depend on the model)."""
     model = build_model(model_name)
     n = model.n
+    # the rig's own defaults (RigConfig's fields, resolved against the model by rig_params): stated once
+    rig = rig_params(RigConfig(model=model_name), model)
+    friction, drive = rig.friction, rig.drive
     return [
         ParameterSpec("joint_names", list(model.joint_names),
                       "the model's joints in model order (read-only: a params file may list them as a check)"),
@@ -52,10 +56,10 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
                       "one letter per joint: A motor on, P motor off (passive)"),
         ParameterSpec("brakes_engaged", "", "joints braked at start, comma separated, e.g. 'joint3'"),
         ParameterSpec("mode", LOCKSTEP, " or ".join(PLANT_MODES)),
-        ParameterSpec("rate_hz", 1000.0, "state publish / control rate (Hz)"),
+        ParameterSpec("rate_hz", RigConfig.rate_hz, "state publish / control rate (Hz)"),
         ParameterSpec("initial_positions", [0.0] * n, "initial joint positions (rad), model order"),
-        ParameterSpec("ideal", False, "true turns off every non-ideality"),
-        ParameterSpec("substeps", model.recommended_substeps, "RK4 substeps per period"),
+        ParameterSpec("ideal", RigConfig.ideal, "true turns off every non-ideality"),
+        ParameterSpec("substeps", rig.substeps, "RK4 substeps per period"),
         ParameterSpec("gravity", model.default_gravity,
                       "gravitational acceleration in the plane of motion (m/s^2); 0 for the horizontal UArm II"),
         ParameterSpec("payload_mass", default_payload(model_name),
@@ -64,27 +68,30 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
                       "true link masses over the model's (one factor per link; the controllers keep the model's)"),
         ParameterSpec("link_inertia_scale", [1.0] * n,
                       "true link central inertias over the model's (one factor per link)"),
-        ParameterSpec("friction_viscous", [model.rig_friction[0]] * n,
+        ParameterSpec("friction_viscous", list(friction.viscous),
                       "viscous friction per joint (N m s/rad)"),
-        ParameterSpec("friction_coulomb", [model.rig_friction[1]] * n,
+        ParameterSpec("friction_coulomb", list(friction.coulomb),
                       "Coulomb friction per joint (N m)"),
-        ParameterSpec("friction_static", [0.0] * n,
+        ParameterSpec("friction_static", list(friction.static),
                       "break-away (stiction) level per joint (N m): a joint at rest sticks while the torque "
                       "holding it stays below; below friction_coulomb: no excess (the level is friction_coulomb)"),
-        ParameterSpec("friction_stribeck_velocity", RigConfig.friction_stribeck_velocity,
+        ParameterSpec("friction_stribeck_velocity", friction.stribeck_velocity,
                       "speed over which the sliding friction falls from friction_static to friction_coulomb (rad/s)"),
-        ParameterSpec("torque_limit", [float(x) for x in model.default_torque_limit],
+        ParameterSpec("torque_limit", list(drive.torque_limit),
                       "motor torque limit per joint (N m)"),
-        ParameterSpec("amplifier_deadzone", [0.0] * n,
+        ParameterSpec("amplifier_deadzone", list(drive.deadzone),
                       "amplifier deadzone per joint (N m): |command| below it gives no torque, above it less by it"),
-        ParameterSpec("command_delay", 0, "whole periods between a command and the amplifier"),
-        ParameterSpec("actuator_time_constant", 0.0, "first-order lag of the motor torque (s); 0: none"),
-        ParameterSpec("disturbance_input", EXTERNAL,
+        ParameterSpec("command_delay", drive.command_delay, "whole periods between a command and the amplifier"),
+        ParameterSpec("actuator_time_constant", drive.time_constant,
+                      "first-order lag of the motor torque (s); 0: none"),
+        ParameterSpec("disturbance_input", drive.disturbance_input,
                       f"{EXTERNAL}: the disturbance is a torque of its own; {MOTOR}: added to the motor command "
                       "before saturation (and reported in effort)"),
-        ParameterSpec("encoder_resolution", DEFAULT_ENCODER_RESOLUTION, "encoder quantum (rad)"),
-        ParameterSpec("encoder_noise", 0.0, "standard deviation of the encoder reading's noise (rad)"),
-        ParameterSpec("noise_seed", 0, "seed of the encoder noise (the same seed gives the same run)"),
+        ParameterSpec("encoder_resolution", RigConfig.encoder_resolution, "encoder quantum (rad)"),
+        ParameterSpec("encoder_noise", RigConfig.encoder_noise,
+                      "standard deviation of the encoder reading's noise (rad)"),
+        ParameterSpec("noise_seed", RigConfig.noise_seed,
+                      "seed of the encoder noise (the same seed gives the same run)"),
         ParameterSpec("velocity_cutoff_hz", RigConfig.velocity_cutoff_hz,
                       "low-pass cutoff of the differenced-encoder velocity (Hz)"),
         ParameterSpec("brake_engage_delay", RigConfig.brake_engage_delay, "brake engagement delay (s)"),
@@ -102,8 +109,9 @@ def plant_parameter_specs(model_name: str) -> list[ParameterSpec]:
         ParameterSpec("gil_switch_interval", 0.0001,
                       "realtime: Python thread switch interval of the process (s), so the stepping thread "
                       "gets the interpreter back quickly"),
-        ParameterSpec("kernel", AUTO, "implementation of the plant period: compiled (numba), python (the reference) "
-                                      "or auto (compiled when numba imports); models without a kernel run in python"),
+        ParameterSpec("kernel", RigConfig.kernel,
+                      "implementation of the plant period: compiled (numba), python (the reference) "
+                      "or auto (compiled when numba imports); models without a kernel run in python"),
         ParameterSpec("wait_for_disturbance", True,
                       "lockstep: once stamped disturbances arrive, wait for the answer to each step"),
         ParameterSpec("strict_lockstep", False,

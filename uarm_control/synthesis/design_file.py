@@ -421,12 +421,10 @@ def load_discrete_controller(path: str | os.PathLike | dict, phase: int, method:
         validate_design(data)
     pdat = data["phases"].get(str(phase))
     if pdat is None:
-        raise DesignFileError(f"phase {phase} not in the design file "
-                              f"(has {sorted(data['phases'])})")
+        raise DesignFileError(f"phase {phase} not in the design file (has {sorted(data['phases'])})")
     e = pdat["methods"].get(method)
     if e is None:
-        raise DesignFileError(f"method {method!r} not designed for phase {phase} "
-                              f"(has {sorted(pdat['methods'])})")
+        raise DesignFileError(f"method {method!r} not designed for phase {phase} (has {sorted(pdat['methods'])})")
     K = e["discrete_controller"]
     D = np.asarray(K["D"], float)
     n = len(K["A"])
