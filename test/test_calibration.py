@@ -159,3 +159,112 @@ def test_a_small_calibrate_tables_run_fits_tables_6_7_and_holds_table_8_out(tmp_
     run = run_without_ros(ExperimentParameters(plant=fitted))
     assert np.all(np.isfinite(run.position)) and sorted(p.name for p in out.parent.iterdir()) == ["report.json",
                                                                                                  "rig.yaml"]
+
+
+# -- physical structure and identifiability (issue 20) ---------------------------------------------
+
+def test_identical_joint_modules_share_one_friction_and_the_breakaway_ratio_writes_the_static_level():
+    from uarm_control.calibration.objective import candidate_plant
+    from uarm_control.calibration.space import BOUNDS, PHYSICAL_FIT
+
+    fit = parse_fit("friction_breakaway_ratio,friction_coulomb", BASE)  # the ratio first: applied last anyway
+    assert [p.label for p in fit] == ["friction_breakaway_ratio[0,1,2]", "friction_coulomb[0,1,2]"]
+    x = [fit[0].to_unit(1.5), fit[1].to_unit(0.02)]
+    plant = candidate_plant(BASE, fit, x)
+    assert plant["friction_coulomb"] == pytest.approx([0.02] * 3)
+    assert plant["friction_static"] == pytest.approx([0.03] * 3)  # 1.5 × the Coulomb level, every joint
+    assert fit[0].current(plant) == pytest.approx(1.5)
+    # the rig's break-away level is F_s = ratio × F_c; at ratio 1 it is the Coulomb level (no Stribeck excess)
+    from uarm_control.sim.parameters import rig_from
+    from uarm_control.sim.params import rig_params
+    assert rig_from(plant).params.friction.static_level == pytest.approx([0.03] * 3)
+    one = candidate_plant(BASE, fit, [fit[0].to_unit(1.0), fit[1].to_unit(0.02)])
+    assert rig_params(rig_from(one).config).friction.static_level == pytest.approx([0.02] * 3)
+    with pytest.raises(ValueError, match="not both"):
+        parse_fit("friction_breakaway_ratio,friction_static", BASE)
+    physical = parse_fit(PHYSICAL_FIT, BASE)  # one number per physical thing: no per-joint split
+    assert all(p.joints in (None, (0, 1, 2)) for p in physical)
+    assert BOUNDS["payload_mass"].upper <= 0.1 and all(b.reason for b in BOUNDS.values())
+
+
+class _Synthetic:
+    """A residual function of three coordinates with known structure: ``a`` is seen, ``b`` is not
+    (no residual depends on it), ``c`` only through ``a + c`` beside ``a`` alone (weakly)."""
+
+    def __init__(self, fit, truth, collinear: bool) -> None:
+        self.fit, self.truth, self.collinear = list(fit), np.asarray(truth, float), collinear
+
+    def residuals(self, x):
+        x = np.asarray(x, float)
+        full = self.truth.copy()
+        for p, value in zip(self.fit, x):
+            full[int(p.name[-1])] = value
+        a, _, c = full - self.truth
+        if self.collinear:
+            return np.array([a + c, 2.0 * (a + c), 0.5 * (a + c) + 1e-4 * a])
+        return np.array([a, 2.0 * a + c, 0.3 * c])
+
+    def __call__(self, x):
+        return float(np.mean(self.residuals(x) ** 2))
+
+
+def _synthetic_fit():
+    from uarm_control.calibration.space import FitParameter
+    return [FitParameter(f"p{i}", None, 0.0, 1.0, "linear", "test") for i in range(3)]
+
+
+def test_a_parameter_the_residuals_do_not_see_is_held_and_collinear_ones_are_not_both_fitted():
+    from uarm_control.calibration.identifiability import (
+        collinearity_index,
+        identifiable_subset,
+        profile,
+        sensitivity,
+    )
+    fit, truth = _synthetic_fit(), [0.3, 0.6, 0.5]
+    plain = _Synthetic(fit, truth, collinear=False)
+    sens = sensitivity(plain.residuals, np.array([0.5, 0.5, 0.5]), fit)
+    # the residuals are linear: the central difference per step (5 % of the range) is exact
+    assert sens.matrix == pytest.approx(0.05 * np.array([[1, 0, 0], [2, 0, 1], [0, 0, 0.3]]), abs=1e-12)
+    keep, held = identifiable_subset(sens)  # p1: no effect at all
+    assert keep == ["p0", "p2"] and list(held) == ["p1"] and "do not see it" in held["p1"]
+    flat = [s["label"] for s in (profile(plain, np.array(truth), 0.0, fit, i, 5, 0) for i in range(3)) if s["flat"]]
+    assert flat == ["p1"] and identifiable_subset(sens, flat)[0] == ["p0", "p2"]
+    collinear = _Synthetic(fit, truth, collinear=True)
+    sens = sensitivity(collinear.residuals, np.array([0.5, 0.5, 0.5]), fit)
+    assert collinearity_index(sens.columns(["p0", "p2"])) > 1e3
+    keep, held = identifiable_subset(sens)
+    assert len(keep) == 1 and set(held) == {"p1", "p0", "p2"} - set(keep) and "collinearity" in " ".join(held.values())
+    # a profile along the unseen parameter is flat, along a seen one it rises
+    at = np.array(truth)
+    assert profile(plain, at, 0.0, fit, 1, 5, 1)["flat"]
+    assert not profile(plain, at, 0.0, fit, 0, 5, 1)["flat"]
+
+
+def test_calibrating_to_tables_of_a_hidden_rig_recovers_what_they_identify_and_holds_what_they_do_not():
+    """Targets made by the test: the scores of two computed-torque runs on a rig with a hidden shared
+    Coulomb level. Fitting it and the Stribeck velocity from the default rig (no stiction excess:
+    F_s = F_c, so the Stribeck velocity has exactly no effect), the calibration holds the Stribeck
+    velocity with its reason and recovers the Coulomb level."""
+    from uarm_control.calibration.fit import FitOptions
+    from uarm_control.calibration.objective import RunCase, TableObjective
+    from uarm_control.calibration.procedure import AnalysisOptions, calibrate_rig
+
+    cases = [RunCase("ct", d, dict(p.controller), dict(p.disturbance))
+             for d in ("none", "td1") for p in [experiment_parameters("ct", d)]]
+    hidden = {**BASE, "friction_coulomb": [0.02] * 3, "friction_static": [0.0] * 3}
+    targets = {}
+    for case in cases:
+        e_tau, l2 = run_indexes(case.run(hidden))
+        targets[case.law, case.disturbance] = (e_tau, l2 * l2)
+    base = {**BASE, "friction_static": [0.0] * 3}
+    fit = parse_fit("friction_coulomb,friction_stribeck_velocity", base)
+    objective = TableObjective(base, fit, cases, targets)
+    calibration = calibrate_rig(objective, base, FitOptions(workers=2, max_evaluations=8, refine_evaluations=30),
+                                AnalysisOptions(slice_points=3, profile_points=0), progress=False)
+    assert [p.label for p in calibration.fitted] == ["friction_coulomb[0,1,2]"]
+    assert "do not see" in calibration.held["friction_stribeck_velocity"]
+    assert calibration.result.plant["friction_coulomb"] == pytest.approx([0.02] * 3, rel=0.02)
+    assert calibration.result.plant["friction_stribeck_velocity"] == base["friction_stribeck_velocity"]
+    report = calibration.report
+    assert report["fitted_rig"]["sensitivity"][1] == 0.0 < report["fitted_rig"]["sensitivity"][0]
+    assert [s["flat"] for s in report["slices"]] == [False, True] and report["slices"][1]["rise"] == 0.0

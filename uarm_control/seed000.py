@@ -61,6 +61,12 @@ TAU_D2_AMPLITUDE, TAU_D2_FREQUENCY, T_D2, TAU_D2_MU = 0.3, 0.8 * math.pi, 1.0, 0
 
 # -- the experiment ("Experimental Results"; assumptions C1, C8) ---------------------------------------------
 TARGETS_DEG: tuple[float, float, float] = (30.0, 20.0, 10.0)
+#: "two control phases are necessary to control all joints to the set-point"; in phase 2 "the
+#: passive joint 2 is kept locked, since it has already reached the set-point" (Experimental
+#: Results). Read as: every run ends
+#: within 0.5° of its target on the controlled joints 1 and 3, and within 1.0° on joint 2, which
+#: is braked where phase 1 left it (docs/assumptions.md, C14).
+SETPOINT_TOLERANCE_DEG: tuple[float, float, float] = (0.5, 1.0, 0.5)
 #: ``T1 = [0.5] s``: joint 2's trajectory in phase 1.
 PHASE1_DURATION: float = 0.5
 #: ``T2 = [2.0 4.0] s``: the switch to phase 2 starts at 2.0 s, its trajectories end at 4.0 s.

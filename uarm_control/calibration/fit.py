@@ -17,8 +17,9 @@ import math
 import multiprocessing
 import os
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, TypedDict
 
@@ -29,7 +30,12 @@ from ..progress import ProgressBar
 from .objective import candidate_plant
 from .space import FitParameter
 
-__all__ = ["FitOptions", "FitResult", "fit_rig", "Progress"]
+__all__ = ["CONVERGED", "TOLERANCE", "FitOptions", "FitResult", "fit_rig", "parallel_map", "Progress"]
+
+#: The refinement's convergence tolerance: every compass step below this (in the optimizer's
+#: coordinates: log10 units for a log-scaled parameter, 1e-3 ≈ 0.23 %) without an improvement.
+TOLERANCE = 1e-3
+CONVERGED = f"converged (no compass step ≥ {TOLERANCE:g} improves)"
 
 
 @dataclass(frozen=True)
@@ -97,14 +103,13 @@ def fit_rig(objective: Callable[[np.ndarray], float], fit: Sequence[FitParameter
     bar = Progress(members * (generations + 1) + options.refine_evaluations, enabled=progress)
     t0 = time.perf_counter()
     state: _SearchState = {"generations": 0, "stopped_by": "evaluation budget"}
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # workers: no BLAS oversubscription on few cores
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with parallel_map(workers) as pool_map:
         def mapper(function, candidates):
-            losses = list(pool.map(function, list(candidates)))
+            losses = pool_map(function, list(candidates))
             bar.update(len(losses), losses)
             return losses
 
-        start_loss = float(pool.submit(objective, start).result())
+        start_loss = float(pool_map(objective, [start])[0])
 
         def callback(intermediate_result) -> bool:
             state["generations"] += 1
@@ -120,8 +125,9 @@ def fit_rig(objective: Callable[[np.ndarray], float], fit: Sequence[FitParameter
         best_x, best_loss = (np.array(result.x), float(result.fun)) if result.fun <= start_loss else (start, start_loss)
         evaluations = int(result.nfev) + 1
         if options.refine_evaluations and state["stopped_by"] == "evaluation budget":
-            best_x, best_loss, used = _compass(objective, best_x, best_loss, fit, mapper, options.refine_evaluations,
-                                               lambda: time.perf_counter() - t0 > options.time_limit_s)
+            best_x, best_loss, used, state["stopped_by"] = _compass(
+                objective, best_x, best_loss, fit, mapper, options.refine_evaluations,
+                lambda: time.perf_counter() - t0 > options.time_limit_s)
             evaluations += used
     bar.close()
     plant = candidate_plant(base_plant, fit, best_x)
@@ -132,14 +138,17 @@ def fit_rig(objective: Callable[[np.ndarray], float], fit: Sequence[FitParameter
 
 
 def _compass(objective, x: np.ndarray, loss: float, fit: Sequence[FitParameter], mapper, budget: int,
-             out_of_time: Callable[[], bool]) -> tuple[np.ndarray, float, int]:
-    """Compass search from ``x`` (see the module docstring); returns ``(x, loss, evaluations)``."""
+             out_of_time: Callable[[], bool]) -> tuple[np.ndarray, float, int, str]:
+    """Compass search from ``x`` (see the module docstring); returns ``(x, loss, evaluations, why it
+    stopped)``: :data:`CONVERGED` when no step of :data:`TOLERANCE` or more improves."""
     lower = np.array([p.unit_bounds[0] for p in fit])
     upper = np.array([p.unit_bounds[1] for p in fit])
     integer = np.array([p.scale == "integer" for p in fit])
     step = np.where(integer, 1.0, (upper - lower) / 16.0)
-    used = 0
-    while used < budget and not out_of_time():
+    used, why = 0, "refinement budget"
+    while not out_of_time():
+        if used >= budget:
+            break
         trials = []
         for i in range(len(fit)):
             if step[i] <= 0.0:
@@ -150,6 +159,7 @@ def _compass(objective, x: np.ndarray, loss: float, fit: Sequence[FitParameter],
                 if y[i] != x[i]:
                     trials.append(y)
         if not trials:
+            why = CONVERGED
             break
         trials = trials[:budget - used]
         losses = mapper(objective, trials)
@@ -159,6 +169,17 @@ def _compass(objective, x: np.ndarray, loss: float, fit: Sequence[FitParameter],
             x, loss = trials[k], float(losses[k])
         else:
             step = np.where(integer, 0.0, step / 2.0)   # integers: ±1 found nothing better
-            if np.all(step < 1e-3):  # (integer steps are 0 now)
+            if np.all(step < TOLERANCE):  # (integer steps are 0 now)
+                why = CONVERGED
                 break
-    return x, loss, used
+    else:
+        why = "time limit"
+    return x, loss, used, why
+
+
+@contextmanager
+def parallel_map(workers: int) -> Iterator[Callable[[Callable[[Any], Any], list[Any]], list[Any]]]:
+    """A ``mapper(function, points) -> values`` over ``workers`` spawned processes (in order)."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # workers: no BLAS oversubscription on few cores
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        yield lambda function, points: list(pool.map(function, list(points)))

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import seed000
 from ..experiment import ExperimentParameters, ExperimentRun, run_without_ros
 from ..scoring.metrics import rms_error_deg, total_torque
 from .space import FitParameter
@@ -86,20 +87,28 @@ def candidate_plant(base: Mapping[str, Any], fit: Sequence[FitParameter],
                     x: Sequence[float] | np.ndarray) -> dict[str, Any]:
     """``base`` with the fitted parameters set from the optimizer's coordinates ``x``."""
     plant = {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in base.items()}
-    for parameter, coordinate in zip(fit, x):
+    for parameter, coordinate in sorted(zip(fit, x), key=lambda pair: pair[0].derived):  # derived ones last
         parameter.apply(plant, parameter.from_unit(float(coordinate)))
     return plant
 
 
 @dataclass
 class TableObjective:
-    """Misfit to printed (E_τ, L2) cells."""
+    """Misfit to printed (E_τ, L2) cells, and to the seed's text: every run at its set-points.
+
+    The loss is the mean of the squared residuals: ``ln(ours / seed)`` per fitted cell, and per run
+    of ``setpoint_cases`` and joint ``max(0, |final error| / tolerance − 1)``
+    (:data:`~uarm_control.seed000.SETPOINT_TOLERANCE_DEG`): zero within the tolerance, 1 at twice it.
+    """
 
     base_plant: dict[str, Any]
     fit: list[FitParameter]
     cases: list[RunCase]
     targets: dict[tuple[str, str], tuple[float, float]]
     l2_reading: str = "deg2"
+    setpoint_cases: list[RunCase] = field(default_factory=list)
+    """Runs whose final positions are targets too (the fitted cells' runs are reused)."""
+    setpoint_tolerance_deg: tuple[float, ...] = seed000.SETPOINT_TOLERANCE_DEG
 
     def __post_init__(self) -> None:
         if self.l2_reading not in L2_READINGS:
@@ -107,22 +116,62 @@ class TableObjective:
 
     def cells(self, plant: Mapping[str, Any], cases: Sequence[RunCase] | None = None) -> list[dict[str, Any]]:
         """``[{law, disturbance, metric, target, ours, ratio}]`` of ``cases`` (default: the fitted ones)."""
-        out = []
-        for case in self.cases if cases is None else cases:
-            e_tau, l2 = run_indexes(case.run(plant))
+        return self.evaluate(plant, self.cases if cases is None else cases, [])[0]
+
+    def evaluate(self, plant: Mapping[str, Any], cases: Sequence[RunCase] | None = None,
+                 setpoint_cases: Sequence[RunCase] | None = None) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+        """``(cells, setpoints)``: the cells of ``cases`` and ``[{law, disturbance, final_error_deg,
+        tolerance_deg, within}]`` of ``setpoint_cases`` (defaults: the objective's), each run once."""
+        cases = self.cases if cases is None else cases
+        setpoint_cases = self.setpoint_cases if setpoint_cases is None else setpoint_cases
+        runs: dict[tuple[str, str], ExperimentRun] = {}
+        for case in [*cases, *setpoint_cases]:
+            if (case.law, case.disturbance) not in runs:
+                runs[case.law, case.disturbance] = case.run(plant)
+        cells = []
+        for case in cases:
+            e_tau, l2 = run_indexes(runs[case.law, case.disturbance])
             target_e, target_l2 = self.targets[(case.law, case.disturbance)]
             ours_l2 = l2 * l2 if self.l2_reading == "deg2" else l2
             for metric, target, ours in (("E_tau", target_e, e_tau), ("L2", target_l2, ours_l2)):
-                out.append({"law": case.law, "disturbance": case.disturbance, "metric": metric,
-                            "target": target, "ours": ours, "ratio": ours / target})
-        return out
+                cells.append({"law": case.law, "disturbance": case.disturbance, "metric": metric,
+                              "target": target, "ours": ours, "ratio": ours / target})
+        setpoints = []
+        for case in setpoint_cases:
+            error = [float(e) for e in runs[case.law, case.disturbance].final_error_deg]
+            setpoints.append({"law": case.law, "disturbance": case.disturbance, "final_error_deg": error,
+                              "tolerance_deg": list(self.setpoint_tolerance_deg),
+                              "within": all(abs(e) <= t for e, t in zip(error, self.setpoint_tolerance_deg))})
+        return cells, setpoints
+
+    def residuals_of(self, plant: Mapping[str, Any]) -> np.ndarray:
+        """The residual vector whose mean square is the loss (FAILED_LOSS's square root where a value
+        is not positive and finite)."""
+        cells, setpoints = self.evaluate(plant)
+        return residual_vector(cells, setpoints)
+
+    def residuals(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
+        """:meth:`residuals_of` the candidate at the optimizer's coordinates ``x`` (a failed run: every
+        residual ``sqrt(FAILED_LOSS)``)."""
+        try:
+            return self.residuals_of(candidate_plant(self.base_plant, self.fit, x))
+        except (ValueError, ArithmeticError, RuntimeError):
+            return np.full(2 * len(self.cases) + 3 * len(self.setpoint_cases), math.sqrt(FAILED_LOSS))
 
     def __call__(self, x: Sequence[float] | np.ndarray) -> float:
-        try:
-            cells = self.cells(candidate_plant(self.base_plant, self.fit, x))
-        except (ValueError, ArithmeticError, RuntimeError):
-            return FAILED_LOSS
-        return mean_log_ratio_squared(cells)
+        return float(np.mean(self.residuals(x) ** 2))
+
+
+def residual_vector(cells: Sequence[Mapping[str, Any]], setpoints: Sequence[Mapping[str, Any]] = ()) -> np.ndarray:
+    """``ln(ratio)`` per cell, then ``max(0, |e| / tol − 1)`` per set-point run and joint."""
+    out = []
+    for cell in cells:
+        ratio = cell["ratio"]
+        out.append(math.log(ratio) if ratio > 0.0 and math.isfinite(ratio) else math.sqrt(FAILED_LOSS))
+    for run in setpoints:
+        out += [max(0.0, abs(e) / t - 1.0) if math.isfinite(e) else math.sqrt(FAILED_LOSS)
+                for e, t in zip(run["final_error_deg"], run["tolerance_deg"])]
+    return np.array(out)
 
 
 def mean_log_ratio_squared(cells: Sequence[Mapping[str, Any]]) -> float:
@@ -191,10 +240,15 @@ class BagObjective:
             out.append(record)
         return out
 
-    def __call__(self, x: Sequence[float] | np.ndarray) -> float:
+    def residuals(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Per bag ``position, effort, √noise``: the loss is their sum of squares (a failed run: every
+        residual ``sqrt(FAILED_LOSS)``)."""
         try:
             terms = self.terms(candidate_plant(self.base_plant, self.fit, x))
         except (ValueError, ArithmeticError, RuntimeError):
-            return FAILED_LOSS
-        loss = sum(t["position"] ** 2 + t["effort"] ** 2 + t["noise"] for t in terms)
-        return float(loss) if math.isfinite(loss) else FAILED_LOSS
+            return np.full(3 * len(self.targets), math.sqrt(FAILED_LOSS))
+        out = np.array([v for t in terms for v in (t["position"], t["effort"], math.sqrt(t["noise"]))])
+        return out if np.all(np.isfinite(out)) else np.full(out.size, math.sqrt(FAILED_LOSS))
+
+    def __call__(self, x: Sequence[float] | np.ndarray) -> float:
+        return float(np.sum(self.residuals(x) ** 2))

@@ -16,7 +16,8 @@ from ..scoring import load_run, score_run
 from ..scoring.bagdata import BagError, experiment_window
 from .objective import BagTarget, RunCase
 
-__all__ = ["TABLE_LAWS", "FIT_PROFILES", "HELD_OUT_PROFILES", "DESIGN_FILE_KEY", "table_cases", "bag_target"]
+__all__ = ["TABLE_LAWS", "FIT_PROFILES", "HELD_OUT_PROFILES", "DESIGN_FILE_KEY", "table_cases", "setpoint_cases",
+           "bag_target"]
 
 #: The seed's rows (no computed-torque row), the tables fitted (6 and 7) and the one held out (8).
 TABLE_LAWS = ROBUST_LAWS
@@ -36,6 +37,13 @@ def table_cases(design_file: str, config: Path | None = None) -> tuple[list[RunC
     fit = [_case(law, profile, design_file, config) for profile in FIT_PROFILES for law in TABLE_LAWS]
     held = [_case(law, profile, design_file, config) for profile in HELD_OUT_PROFILES for law in TABLE_LAWS]
     return fit, held
+
+
+def setpoint_cases(design_file: str, config: Path | None = None) -> list[RunCase]:
+    """Every run of the study (computed torque and the four robust laws, each disturbance): the
+    seed's text says each ends at its set-points (:data:`uarm_control.seed000.SETPOINT_TOLERANCE_DEG`)."""
+    return [_case(law, profile, design_file, config) for profile in SEED000_DISTURBANCE_PROFILES
+            for law in (COMPUTED_TORQUE, *TABLE_LAWS)]
 
 
 def table_targets() -> dict[tuple[str, str], tuple[float, float]]:

@@ -24,11 +24,12 @@ from typing import Any
 from .. import seed000
 from ..atomic import check_writable
 from ..calibration.delay import estimate_command_delay
-from ..calibration.fit import FitOptions, FitResult, fit_rig
+from ..calibration.fit import CONVERGED, FitOptions, FitResult
 from ..calibration.objective import L2_READINGS, BagObjective, TableObjective, mean_log_ratio_squared
 from ..calibration.output import write_report, write_rig_file
-from ..calibration.space import parse_fit
-from ..calibration.targets import HELD_OUT_PROFILES, bag_target, table_cases, table_targets
+from ..calibration.procedure import AnalysisOptions, calibrate_rig
+from ..calibration.space import PHYSICAL_FIT, parse_fit
+from ..calibration.targets import HELD_OUT_PROFILES, bag_target, setpoint_cases, table_cases, table_targets
 from ..contract import PLANT_NODE
 from ..experiment import ExperimentParameters
 from ..harness.config import RIGS, rig_plant_parameters
@@ -46,7 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
     target = p.add_mutually_exclusive_group(required=True)
     target.add_argument("--bags", nargs="+", help="recorded runs (rosbag2 directories) to fit")
     target.add_argument("--tables", choices=("seed000",), help="fit to the seed's Tables 6-7 (Table 8 held out)")
-    p.add_argument("--fit", required=True, help="parameters to fit, e.g. friction_coulomb[0,2],encoder_noise")
+    p.add_argument("--fit", default=PHYSICAL_FIT,
+                   help="parameters that may be fitted, e.g. friction_coulomb[0,2],encoder_noise (default: one "
+                        f"per physical thing of the identical joint modules and the sensor: {PHYSICAL_FIT})")
     p.add_argument("--output", required=True, type=Path, help="the fitted rig, a plant_sim params file")
     p.add_argument("--json", type=Path, help="the report")
     p.add_argument("--rig", default="default",
@@ -63,6 +66,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--refine-evaluations", type=int, default=FitOptions.refine_evaluations,
                    help="compass-search evaluations after differential evolution (0: none)")
     p.add_argument("--seed", type=int, default=0, help="the optimizer's seed")
+    p.add_argument("--no-hold", action="store_true",
+                   help="fit every --fit parameter even where the targets do not identify it (report only)")
+    p.add_argument("--profile-points", type=int, default=AnalysisOptions.profile_points,
+                   help="points of each fitted parameter's profile (0: none)")
+    p.add_argument("--slice-points", type=int, default=AnalysisOptions.slice_points,
+                   help="points of each parameter's slice, which decides what is held (at least 2)")
+    p.add_argument("--no-setpoint-targets", action="store_true",
+                   help="tables: leave out the seed's text (every run at its set-points) as a target")
     p.add_argument("--no-progress", action="store_true")
     return p
 
@@ -131,26 +142,34 @@ def main(argv: list[str] | None = None) -> int:
         else:
             design = _design_file(args, log)
             fit_cases, held_cases = table_cases(design)
-            objective = TableObjective(base, fit, fit_cases, table_targets(), args.l2_reading)
+            objective = TableObjective(base, fit, fit_cases, table_targets(), args.l2_reading,
+                                       [] if args.no_setpoint_targets else setpoint_cases(design))
     except (ValueError, OSError, BagError) as error:
         print(f"calibrate: {error}", file=sys.stderr)
         return 2
-    result = fit_rig(objective, fit, base, options, progress=not args.no_progress) if fit else None
-    if result is None:  # only the delay was asked for: it is measured, nothing is left to search
+    analysis = AnalysisOptions(hold_unidentified=not args.no_hold, profile_points=args.profile_points,
+                               slice_points=args.slice_points)
+    if fit:
+        calibration = calibrate_rig(objective, base, options, analysis, progress=not args.no_progress, log=log)
+        result, identifiability = calibration.result, calibration.report
+    else:  # only the delay was asked for: it is measured, nothing is left to search
         loss = objective([])
-        result = FitResult({}, dict(base), loss, loss, 1, 0, 0.0, "nothing to search")
+        result, identifiability = FitResult({}, dict(base), loss, loss, 1, 0, 0.0, "nothing to search"), {}
     result.parameters.update(measured)
     report = {"target": "bags" if args.bags else f"tables {args.tables}", "fit": [p.label for p in fit],
               "parameters": result.parameters, "loss": result.loss, "start_loss": result.start_loss,
               "evaluations": result.evaluations, "generations": result.generations,
-              "stopped_by": result.stopped_by, "optimizer": "scipy.optimize.differential_evolution",
-              "seed": args.seed, "base_rig": args.rig}
+              "stopped_by": result.stopped_by, "converged": result.stopped_by == CONVERGED,
+              "optimizer": "scipy.optimize.differential_evolution, then a compass search",
+              "seed": args.seed, "base_rig": args.rig, "identifiability": identifiability,
+              "bounds": {p.label: {"lower": p.lower, "upper": p.upper, "scale": p.scale, "reason": p.reason}
+                         for p in fit}}
     if isinstance(objective, BagObjective):  # args.bags given
         report["bags"] = objective.terms(result.plant)
     else:
-        cells = objective.cells(result.plant)
+        cells, setpoints = objective.evaluate(result.plant)
         held = objective.cells(result.plant, held_cases)
-        report.update(l2_reading=args.l2_reading, cells=cells, held_out=held,
+        report.update(l2_reading=args.l2_reading, cells=cells, held_out=held, setpoints=setpoints,
                       fit_mean_abs_log_ratio=_mean_abs_log(cells), held_out_mean_abs_log_ratio=_mean_abs_log(held),
                       held_out_loss=mean_log_ratio_squared(held))
     report["wall_s"] = round(time.perf_counter() - t0, 3)
@@ -164,11 +183,39 @@ def main(argv: list[str] | None = None) -> int:
     print(f"fitted {fitted}; loss {result.loss:.4g} (start {result.start_loss:.4g}), {result.evaluations} "
           f"evaluations in {report['wall_s']:.0f} s ({result.stopped_by}); wrote {args.output}"
           + (f", {args.json}" if args.json else ""))
+    print_identifiability(identifiability)
     if not args.bags:
+        missed = [f"{r['law']}/{r['disturbance']}" for r in report["setpoints"] if not r["within"]]
+        if report["setpoints"]:
+            print(f"set-points: {len(report['setpoints']) - len(missed)} of {len(report['setpoints'])} runs within "
+                  f"{seed000.SETPOINT_TOLERANCE_DEG} deg" + (f"; missed: {', '.join(missed)}" if missed else ""))
         print(f"mean |ln(ours/seed)|: fitted cells {report['fit_mean_abs_log_ratio']:.3f}, "
               f"held-out {', '.join(seed000.DISTURBANCE_TABLES[p][0] for p in HELD_OUT_PROFILES)} "
               f"{report['held_out_mean_abs_log_ratio']:.3f}")
     return 0
+
+
+def print_identifiability(report: dict[str, Any]) -> None:
+    """The identifiability table: per parameter its sensitivity and slice at the fitted rig, fitted or held and why."""
+    if not report:
+        return
+    end, th = report["fitted_rig"], report["thresholds"]
+    print(f"identifiability at the fitted rig (held: a slice rising < {th['flat_profile']:.0%} over the range, or "
+          f"the weakest of a set with collinearity index > {th['max_collinearity']:g}; Brun et al. 2001):")
+    slices = {s["label"]: s for s in report["slices"]}
+    profiles = {p["label"]: p for p in report.get("profiles", [])}
+    for label, d in zip(end["parameters"], end["sensitivity"]):
+        status = "fitted" if label in report["fitted"] else f"held ({report['held'].get(label, '')})"
+        rise = [f"{kind} rises {_rise(shape)}" for kind, shape in (("slice", slices.get(label)),
+                                                                   ("profile", profiles.get(label))) if shape]
+        print(f"  {label:34s} sensitivity {d:9.3g}, {', '.join(rise)}: {status}")
+    gamma = end["collinearity_index_fitted"]
+    print(f"  singular values {[float(f'{v:.3g}') for v in end['singular_values']]}; collinearity index of the "
+          f"fitted set {'inf' if gamma is None else f'{gamma:.3g}'}")
+
+
+def _rise(shape: dict[str, Any]) -> str:
+    return "without bound" if shape["rise"] is None else f"{shape['rise']:.3g}×"
 
 
 def _mean_abs_log(cells) -> float:
