@@ -1,7 +1,9 @@
 """``controller``: node ``uarm_controller``, computed torque + robust law with phase switching.
 
-A thin shell over :class:`uarm_control.laws.apa.ApaExperiment`: answers every new plant state
-(each stamp once, so it works in lockstep and realtime alike) with
+A thin shell over a control program (:class:`~uarm_control.laws.program.ControlProgram`: the APA
+experiment, or a tracking or output-feedback run) and the client-side session around it
+(:class:`uarm_control.laws.session.ControlSession`, whose rules the ROS-free loop shares): answers
+every new plant state (each stamp once, so it works in lockstep and realtime alike) with
 
 - ``/effort_controller/commands``: motor torques,
 - ``/uarm/controller/reference``: desired position and velocity of the joints controlled now,
@@ -18,8 +20,10 @@ computed torque with PD only; ``h2``, ``hinf``, ``h2hinf``, ``mu``
 add the discrete controller of that method from ``design_file``. The node's parameters and the
 experiment they build are in :mod:`uarm_control.laws.parameters`; the brake-acknowledgement rule
 in :func:`uarm_control.sim.lockstep.requests_registered`. Without ``autostart`` the
-experiment starts at the first state after a call of ``/uarm/controller/start``. If the plant's
-stamps go backwards (``/uarm/reset``) the experiment is reset too.
+experiment starts at the first state after a call of ``/uarm/controller/start``. If the plant is
+reset (``/uarm/reset``: its stamps go backwards in lockstep, the reset count in ``/uarm/actuators``
+changes in realtime) the experiment is reset too, once. The node keeps what is ROS: the brake
+calls and their futures, the wall-clock supervision, the publishers and the logs.
 
 Supervision (:mod:`uarm_control.laws.supervision`): a plant that leaves the ROS graph faults the run
 in both modes; no wall-clock timeout faults a plant that is alive but slow (``state_timeout`` and
@@ -33,7 +37,6 @@ guarded: an unexpected error is logged with its traceback and faults the run ins
 from __future__ import annotations
 
 import functools
-import math
 import time
 import traceback
 from collections.abc import Callable
@@ -59,9 +62,10 @@ from ..contract import (
     brake_service,
 )
 from ..laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
-from ..laws.program import ControlOutput, ControlProgram
+from ..laws.program import BrakeRequest, ControlOutput, ControlProgram
+from ..laws.session import RUNNING, Answer, ControlSession, Reply
 from ..laws.supervision import FaultReason, PlantWatch, SilenceClock
-from ..sim.lockstep import ActuatorStatus, StampGate, actuator_fault, requests_registered
+from ..sim.lockstep import ActuatorStatus, StampGate
 from ..wire import ArrayWriter, JointStateData, JointStateWriter
 from .common import (
     LATCHED_QOS,
@@ -78,8 +82,6 @@ from .common import (
 )
 
 NODE_NAME = CONTROLLER_NODE
-#: The phases in which the controller supervises the plant.
-RUNNING = (Phase.PHASE1, Phase.PHASE2)
 #: How often the ROS graph is asked whether the plant is still there (wall s).
 GRAPH_CHECK_PERIOD = 0.1
 
@@ -108,11 +110,10 @@ class ControllerNode(ContractNode):
         super().__init__(NODE_NAME, **node_options)
         p = declare_parameters(self, CONTROLLER_PARAMETERS)
         self.law: str = p["law"]
-        self.experiment: ControlProgram = controller_experiment_from(p)
-        self.autostart = bool(p["autostart"])
-        self.hold_after_done = bool(p["hold_after_done"])
+        #: The program's session: start, resets, brake requests and answers, held command, fault hold.
+        self.session = ControlSession(controller_experiment_from(p), autostart=bool(p["autostart"]),
+                                      hold_after_done=bool(p["hold_after_done"]))
         self.start_after_subscribers = int(p["start_after_subscribers"])
-        self._start_requested = self.autostart
         self.gate = StampGate()
         self.answered = 0
         self.rejected_states = 0
@@ -123,21 +124,16 @@ class ControllerNode(ContractNode):
         #: The plant's ``/joint_states`` publishers at the start of the run (gone: fault).
         self.plant_watch = PlantWatch()
         self._next_graph_check = 0.0
-        self._resets: int | None = None
-        self._absorb_next_reset = False  # a reset already seen as plant time going backwards
-        self._last_stamp_ns: int | None = None
         self._waiting: JointStateData | None = None
         self._published_phase: int | None = None
-        # joint -> (engage, future or None, clock of the unanswered call)
-        self._requests: dict[str, tuple[bool, Any, SilenceClock]] = {}
+        #: joint -> (the call of its brake service for the session's unanswered request, clock of its answer)
+        self._calls: dict[str, tuple[Future, SilenceClock]] = {}
         #: Joints whose fault-time engage request is still to be sent (their service not there yet).
         self.fault_brakes_pending: set[str] = set()
         #: Joints whose fault-time engage request was sent.
         self.fault_brakes_sent: set[str] = set()
         self._names: tuple[str, ...] | None = None
         self._index: list[int] = []
-        self._actuators: ActuatorStatus | None = None
-        self._held_command: tuple[int, dict[str, bool], list[float]] | None = None  # stamp, requests, torque
 
         refuse_undeclared_overrides(self)
         warm_kernels(p["kernel"])  # before the first state: a compile must not stall the first answer
@@ -160,25 +156,26 @@ class ControllerNode(ContractNode):
         self.finished = Future()
         self._publish_phase(Phase.IDLE)
         self.get_logger().info(f"law {self.law}, targets {p['targets_deg']} deg, "
-                               f"{'autostart' if self.autostart else 'waiting for ' + START_SERVICE}")
+                               f"{'autostart' if self.session.autostart else 'waiting for ' + START_SERVICE}")
+
+    @property
+    def experiment(self) -> ControlProgram:
+        """The control program (the session's)."""
+        return self.session.program
 
     # -- inputs -----------------------------------------------------------------------------------
     def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        if self.experiment.phase != Phase.IDLE:
-            response.success, response.message = False, f"already running (phase {int(self.experiment.phase)})"
-        else:
-            self._start_requested = True
+        if self.session.start():
             response.success, response.message = True, "starting at the next plant state"
+        else:
+            response.success, response.message = False, f"already running (phase {int(self.experiment.phase)})"
         return response
 
     def _restart(self, why: str) -> None:
-        """The plant was reset: back to idle (and to waiting for a start if not autostart)."""
+        """The session saw a plant reset (it is back to idle): drop the state, the calls, the watch."""
         self.get_logger().info(f"{why}: experiment reset")
-        self.experiment.reset()
-        self._requests.clear()
+        self._calls.clear()
         self._waiting = None
-        self._held_command = None
-        self._start_requested = self.autostart
         self.gate.forget()
         self.plant_watch.stop()
         self.fault_brakes_pending.clear()
@@ -196,15 +193,10 @@ class ControllerNode(ContractNode):
         if not self.gate.first_time(stamp):
             return
         self._state_clock.heard(time.monotonic())
-        if self._last_stamp_ns is not None and stamp < self._last_stamp_ns:
+        if self.session.stamp_seen(stamp):
             self._restart("plant time went backwards (reset)")
-            self._absorb_next_reset = True
-        self._last_stamp_ns = stamp
-        if not self._start_requested:
-            self.gate.forget()  # idle: no answer, a lockstep plant waits and re-publishes this stamp
-            return
-        if self.experiment.phase == Phase.IDLE and not self._ready_to_start():
-            self.gate.forget()  # answer this stamp when it comes again (lockstep re-publishes it)
+        if not self.session.may_answer(self._ready_to_start):
+            self.gate.forget()  # not started (or not ready to): a lockstep plant waits and re-publishes this stamp
             return
         self._waiting = msg
         self._answer_waiting()
@@ -231,22 +223,13 @@ class ControllerNode(ContractNode):
         except (ValueError, TypeError) as error:
             self.get_logger().error(f"malformed {ACTUATORS} ignored: {error}", throttle_duration_sec=1.0)
             return
-        previous, self._resets = self._resets, status.resets
-        self._actuators = status
-        if previous is not None and status.resets != previous:
-            if self._absorb_next_reset:
-                self._absorb_next_reset = False  # handled when the stamps went back
-            else:  # realtime: stamps go on, the reset shows here only
-                self._restart(f"{RESET_SERVICE} called ({ACTUATORS} resets={status.resets})")
-                self._last_stamp_ns = None
-                return
-        if self.experiment.phase in RUNNING:
-            brakes, motors = self.experiment.expected_actuators(status.stamp_ns * 1e-9)
-            reason = actuator_fault(status, brakes, motors)
-            if reason is not None:
-                self._fault(FaultReason.ACTUATOR_CHANGED.text(reason))
-                return
-        self._release_held_command()
+        answer = self.session.actuators_seen(status)
+        if answer.kind is Reply.RESET:  # realtime: stamps go on, the reset shows here only
+            self._restart(f"{RESET_SERVICE} called ({ACTUATORS} resets={status.resets})")
+        elif answer.kind is Reply.FAULT:
+            self._fault(answer.reason)
+        elif answer.kind is Reply.COMMAND:  # the held command: the plant shows its brake requests
+            self._publish_torque(answer)
 
     # -- supervision --------------------------------------------------------------------------------
     def _fault(self, reason: str) -> None:
@@ -255,8 +238,7 @@ class ControllerNode(ContractNode):
         try:
             if self.experiment.phase == Phase.FAULT and self._published_phase == Phase.FAULT:
                 return
-            self.experiment.fault(reason)
-            self._held_command = None
+            self.session.fault(reason)
             self._waiting = None
             self.fault_brakes_pending = set(self.experiment.joints)
             self.get_logger().error(f"fault: {self.experiment.fault_reason}; zero torque, brakes requested")
@@ -265,7 +247,7 @@ class ControllerNode(ContractNode):
 
         def zero_command() -> None:
             if self._names is not None:
-                self._publish_command([0.0] * len(self._names), self._last_stamp_ns)
+                self._publish_command([0.0] * len(self._names), self.session.last_stamp_ns)
 
         for step in (lambda: self._publish_phase(Phase.FAULT), zero_command, self._send_fault_brakes):
             try:
@@ -290,8 +272,8 @@ class ControllerNode(ContractNode):
         """Timer: faults for a plant gone from the graph, and the opt-in silence and brake timeouts."""
         now = time.monotonic()
         silence = self._state_clock.tick(now)
-        for _, future, clock in self._requests.values():
-            if future is not None and not future.done():
+        for future, clock in self._calls.values():
+            if not future.done():
                 clock.tick(now)
         if self.experiment.phase not in RUNNING:
             return
@@ -307,8 +289,12 @@ class ControllerNode(ContractNode):
             self._fault(FaultReason.PLANT_SILENT.text(
                 f"none on {JOINT_STATES} for {silence:.2f} s (state_timeout {self.state_timeout:g} s)"))
             return
-        for joint, (_, future, clock) in self._requests.items():
-            if future is not None and not future.done() and clock.exceeds(self.brake_answer_timeout):
+        for joint in self.session.unanswered:
+            call = self._calls.get(joint)
+            if call is None:
+                continue
+            future, clock = call
+            if not future.done() and clock.exceeds(self.brake_answer_timeout):
                 self._fault(FaultReason.BRAKE_UNANSWERED.text(
                     f"{brake_service(joint)} silent for {clock.silent:.1f} s "
                     f"(brake_answer_timeout {self.brake_answer_timeout:g} s)"))
@@ -316,55 +302,50 @@ class ControllerNode(ContractNode):
 
     @_guarded
     def _poll(self) -> None:
-        """Timer: supervise, send brake requests whose service appeared, collect answers, retry a held state."""
+        """Timer: supervise, send brake requests whose service appeared, collect answers, retry a waiting state
+        (a held command is released by ``/uarm/actuators`` only)."""
         if self.fault_brakes_pending:
             self._send_fault_brakes()
         self._supervise()
         self._collect_brake_answers()
-        self._release_held_command()
-        if self._waiting is not None and self._held_command is None:
+        if self._waiting is not None and not self.session.holding:
             self._answer_waiting()
 
-    def _release_held_command(self) -> None:
-        """Publish the command held for a brake acknowledgement once /uarm/actuators shows it."""
-        if self._held_command is None or self._actuators is None:
-            return
-        stamp, requests, torque = self._held_command
-        if not requests_registered(self._actuators, stamp, requests):
-            return
-        self._held_command = None
-        self._publish_command(torque, stamp)
-
     # -- brakes -------------------------------------------------------------------------------------
-    def _send_brake_requests(self, output: ControlOutput) -> None:
-        for request in output.brake_requests:
-            self._requests[request.joint] = (request.engage, None, SilenceClock(time.monotonic()))
-        for joint, (engage, future, _) in self._requests.items():
-            client = self._brake_clients[joint]
-            if future is None and client.service_is_ready():
-                self._requests[joint] = (engage, client.call_async(SetBool.Request(data=engage)),
-                                         SilenceClock(time.monotonic()))
+    def _call_if_ready(self, joint: str, engage: bool) -> None:
+        """Call ``joint``'s brake service for the session's unanswered request, if the service is there."""
+        client = self._brake_clients[joint]
+        if client.service_is_ready():
+            self._calls[joint] = (client.call_async(SetBool.Request(data=engage)), SilenceClock(time.monotonic()))
+
+    def _send_brake_requests(self, requests: list[BrakeRequest]) -> None:
+        """An answer's new requests (the session's now): each replaces its joint's earlier call; call them."""
+        for request in requests:
+            self._calls.pop(request.joint, None)
+        for joint, engage in self.session.unanswered.items():
+            if joint not in self._calls:
+                self._call_if_ready(joint, engage)
 
     def _collect_brake_answers(self) -> None:
-        for joint, (engage, future, _) in list(self._requests.items()):
-            if future is None:
-                client = self._brake_clients[joint]
-                if client.service_is_ready():
-                    self._requests[joint] = (engage, client.call_async(SetBool.Request(data=engage)),
-                                             SilenceClock(time.monotonic()))
+        """Make the calls whose service appeared; give the session the answers that arrived."""
+        for joint, engage in list(self.session.unanswered.items()):
+            call = self._calls.get(joint)
+            if call is None:
+                self._call_if_ready(joint, engage)
                 continue
+            future = call[0]
             if future.done():
-                del self._requests[joint]
+                del self._calls[joint]
                 result = future.result()
                 if result is None:
-                    self.experiment.confirm(joint, False, f"no answer from {brake_service(joint)}")
+                    self.session.brake_answered(joint, False, f"no answer from {brake_service(joint)}")
                 else:
-                    self.experiment.confirm(joint, result.success, result.message)
+                    self.session.brake_answered(joint, result.success, result.message)
 
     # -- answering ------------------------------------------------------------------------------------
     def _answer_waiting(self) -> None:
         msg = self._waiting
-        if msg is None or self._held_command is not None:
+        if msg is None or self.session.holding:
             return
         if self._names != msg.name:
             self._names = msg.name
@@ -380,38 +361,39 @@ class ControllerNode(ContractNode):
         q = [position[i] for i in self._index]  # finite: state_problem checked it on arrival
         qd = [velocity[i] for i in self._index]
         self._collect_brake_answers()
-        stamp = msg.stamp_ns
-        if self.experiment.phase == Phase.FAULT:
-            # the fault hold: every state answered with zero torque, the law no longer asked, so a
-            # lockstep plant keeps stepping and the requested brakes engage
-            self._waiting = None
-            self._publish_command([0.0] * len(self._names), stamp)
-            return
-        output = self.experiment.step(stamp * 1e-9, q, qd)
-        if output is None:
+        answer = self.session.answer(msg.stamp_ns, q, qd)
+        if answer.kind is Reply.WAIT:
             return  # a brake answer is due: hold this state until it arrives (the timer retries)
         self._waiting = None
-        if output.phase == Phase.FAULT:  # the experiment faulted itself (a refused brake request)
-            self._fault(self.experiment.fault_reason)
+        if answer.kind is Reply.ZERO:
+            # the fault hold: every state answered with zero torque, the law no longer asked, so a
+            # lockstep plant keeps stepping and the requested brakes engage
+            self._publish_torque(answer)
             return
-        self._send_brake_requests(output)
+        if answer.kind is Reply.FAULTED:  # the experiment faulted itself (a refused brake request)
+            self._fault(answer.reason)
+            return
+        output = answer.output
+        assert output is not None  # every answer to a state but WAIT carries the program's output
+        self._send_brake_requests(output.brake_requests)
         if output.phase != self._published_phase:
             self._publish_phase(output.phase)
         if output.reference_joints:
-            self._publish_reference(stamp, output)
-        if output.phase == Phase.DONE and not self.hold_after_done:
-            return  # the experiment is over: no more commands (a lockstep plant stops here)
-        if not all(math.isfinite(x) for x in output.torque):
-            self._fault(FaultReason.NONFINITE_OUTPUT.text(f"{output.torque} at t={stamp * 1e-9:.4f} s"))
-            return
+            self._publish_reference(msg.stamp_ns, output)
+        if answer.kind is Reply.FAULT:  # a non-finite torque: never published
+            self._fault(answer.reason)
+        elif answer.kind is Reply.COMMAND:
+            self._publish_torque(answer)
+        # HOLD: published once the plant has registered the requests (_on_actuators);
+        # SILENT: the experiment is over, no more commands (a lockstep plant stops here)
+
+    def _publish_torque(self, answer: Answer) -> None:
+        """Publish an answer's torques (the experiment's joints) in the plant's joint order."""
+        assert self._names is not None  # set by the state answered
         torque = [0.0] * len(self._names)
-        for i, value in zip(self._index, output.torque):
+        for i, value in zip(self._index, answer.torque):
             torque[i] = value
-        if output.brake_requests:  # answer only once the plant has registered the requests
-            self._held_command = (stamp, {r.joint: r.engage for r in output.brake_requests}, torque)
-            self._release_held_command()
-            return
-        self._publish_command(torque, stamp)
+        self._publish_command(torque, answer.stamp_ns)
 
     def _publish_reference(self, stamp_ns: int, output: ControlOutput) -> None:
         """``/uarm/controller/reference`` for the state stamped ``stamp_ns`` (effort empty; ``frame_id``
