@@ -1,11 +1,14 @@
 """The ROS-free experiment: the rig, the law and the disturbance built from the same parameters
 the nodes read, run in the loop the three nodes run in lockstep.
 
-The loop: state k → controller (and disturbance) → one plant period. Brake requests go straight
-to the simulator and are confirmed at the first state in which the brake has acted, exactly as the
-plant's services answer. A ROS lockstep run of the same parameters gives the same states bit for
-bit (``test/test_nodes_experiment.py``); this is the physical limit of the design (what the nodes
-compute, minus messaging) and what the benchmarks compare against.
+The loop: state k → controller (and disturbance) → one plant period. The controller is the
+program in the session the controller node keeps around it
+(:class:`~uarm_control.laws.session.ControlSession`). Brake requests go straight to the simulator,
+which registers them at once (so no command is held), and are confirmed at the first state in which
+the brake has acted, exactly as the plant's services answer. A ROS lockstep run of the same
+parameters gives the same states bit for bit (``test/test_nodes_experiment.py``); this is the
+physical limit of the design (what the nodes compute, minus messaging) and what the benchmarks
+compare against.
 
 :class:`ExperimentParameters` holds the three nodes' parameters (each node's defaults, overlaid
 with what is given); :func:`build_experiment` makes the rig, law and disturbance from them;
@@ -31,6 +34,7 @@ from .laws.parameters import (
     gated_disturbance_from,
 )
 from .laws.program import ControlProgram
+from .laws.session import ControlSession, Reply
 from .models.base import FloatArray
 from .sim.parameters import MODEL_PARAMETER, plant_parameter_defaults, rig_from
 from .sim.rig import RigSimulator
@@ -121,24 +125,26 @@ def run_loop(sim: RigSimulator, experiment: ControlProgram,
                         np.zeros((rows, n)), np.zeros(rows, dtype=int), np.full((rows, n), np.nan),
                         final_targets=np.full(n, np.nan) if experiment.targets is None
                         else np.array(experiment.targets))
-    pending: dict[str, bool] = {}
+    session = ControlSession(experiment)  # autostart, hold_after_done: every state answered
     names = list(sim.joint_names)
     m = sim.measurement()
     for k in range(rows):
-        for joint, engage in list(pending.items()):
+        for joint, engage in list(session.unanswered.items()):
             if sim.brake_state(names.index(joint)) == engage:
-                experiment.confirm(joint, True, f"{joint} brake {'engaged' if engage else 'released'}")
-                del pending[joint]
-        out = experiment.step(m.time, m.position, m.velocity)
-        if out is None:
+                session.brake_answered(joint, True, f"{joint} brake {'engaged' if engage else 'released'}")
+        answer = session.answer(sim.time_ns, m.position, m.velocity)  # plant time sim.time_ns * 1e-9 = m.time
+        if answer.kind is Reply.WAIT:
             # only the APA experiment's step waits for a brake confirmation (returns None)
             settle_time = cast(ApaSchedule, experiment.schedule).brake_settle_time
             raise RuntimeError(f"brake confirmation missing at t={m.time:.4f} s: the plant's brake delay "
                                f"exceeds brake_settle_time ({settle_time} s)")
+        out = answer.output
+        assert out is not None  # every answer to a state but WAIT carries the program's output
         for request in out.brake_requests:
-            pending[request.joint] = request.engage
             sim.request_brake(names.index(request.joint), request.engage)
             run.brake_log.append((m.time, request.joint, request.engage))
+        if answer.kind is Reply.HOLD:
+            session.release()  # the rig has registered the requests already: nothing to wait for
         tau_d = np.zeros(n) if disturbance is None else np.asarray(disturbance(m.time), float)
         run.time[k], run.position[k], run.velocity[k], run.effort[k] = m.time, m.position, m.velocity, m.effort
         run.disturbance[k], run.phase[k] = tau_d, int(out.phase)
