@@ -127,7 +127,7 @@ def bench_bare(design_file: Path) -> float:
     """Steps per second of the ROS-free loop (physics + control + disturbance)."""
     parts = build_experiment(experiment_parameters(LAW, PROFILE, str(design_file)))
     start = time.perf_counter()
-    run = run_loop(parts.sim, parts.controller, parts.disturbance)
+    run = run_loop(parts.sim, parts.program, parts.disturbance)
     return (len(run.time) - 1) / (time.perf_counter() - start)
 
 

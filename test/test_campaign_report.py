@@ -43,7 +43,7 @@ def linked_files(report):
     return re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report.read_text(encoding="utf-8"))
 
 
-def test_the_report_names_every_law_and_profile_and_links_png_figures(tmp_path):
+def test_the_report_names_every_law_and_disturbance_and_links_png_figures(tmp_path):
     header = {"seed": 7, "samples": 6, "rig": "uarm2", "perturbation ranges": {"payload_mass": [0.3, 0.6]},
               "wall time (s)": 12.345}
     path = write_report(campaign(), tmp_path / "out", header=header)

@@ -107,8 +107,8 @@ def test_results_are_written_whole_or_not_at_all(tmp_path):
 
 
 # -- one run -----------------------------------------------------------------------------------------------
-def _run(sample: int, law: str, profile: str, seed: int = 5, bag: str = "") -> SweepRun:
-    return sweep_run(seed, sample, law, profile, NODES, bag=bag)
+def _run(sample: int, law: str, disturbance: str, seed: int = 5, bag: str = "") -> SweepRun:
+    return sweep_run(seed, sample, law, disturbance, NODES, bag=bag)
 
 
 def _scores(record: dict) -> tuple:

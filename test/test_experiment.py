@@ -15,8 +15,8 @@ from uarm_control.experiment import (
     run_without_ros,
 )
 from uarm_control.harness.config import config_dir, experiment_parameters
-from uarm_control.laws import ApaExperiment, GatedDisturbance, default_gains, tau_d1
-from uarm_control.laws.parameters import apa_experiment_from, gated_disturbance_from
+from uarm_control.laws import ApaProgram, GatedDisturbance, default_gains, tau_d1
+from uarm_control.laws.parameters import apa_program_from, gated_disturbance_from
 from uarm_control.models import build_model
 from uarm_control.sim.config import RigConfig
 from uarm_control.sim.rig import RigSimulator
@@ -49,8 +49,8 @@ def test_given_values_override_the_defaults_and_unknown_ones_are_kept_for_the_no
 def test_built_parts_are_the_rig_law_and_disturbance_of_the_seed_experiment():
     parts = build_experiment(experiment_parameters("ct", "td1"))
     assert parts.sim.initial_configuration == "APA" and parts.sim.initial_brakes == (2,)
-    assert parts.controller.gains == default_gains()
-    assert parts.controller.targets == pytest.approx(np.radians([30.0, 20.0, 10.0]).tolist())
+    assert parts.program.gains == default_gains()
+    assert parts.program.targets == pytest.approx(np.radians([30.0, 20.0, 10.0]).tolist())
     assert parts.disturbance == GatedDisturbance("td1", "joint1", ("joint1", "joint2", "joint3"), 2.0, 0.0)
 
 
@@ -58,7 +58,7 @@ def test_the_experiment_built_from_parameters_equals_one_built_by_hand_bit_for_b
     """An independent construction: the rig and law from their classes, the disturbance gate as a lambda."""
     run = run_without_ros(experiment_parameters("ct", "td1"))
     sim = RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"])
-    by_hand = run_loop(sim, ApaExperiment(build_model("uarm2"), default_gains()),
+    by_hand = run_loop(sim, ApaProgram(build_model("uarm2"), default_gains()),
                       lambda t: np.array([tau_d1(t) if t < 2.0 else 0.0, 0.0, 0.0]))
     assert np.array_equal(run.position, by_hand.position) and np.array_equal(run.effort, by_hand.effort)
     assert np.array_equal(run.disturbance, by_hand.disturbance) and run.time[-1] == pytest.approx(5.0)
@@ -95,4 +95,4 @@ def test_bad_disturbance_parameters_are_refused_with_a_reason(values, message):
 def test_bad_controller_parameters_are_refused_with_a_reason(values, message):
     _, controller, _ = ExperimentParameters(controller=values).complete()
     with pytest.raises(ValueError, match=message):
-        apa_experiment_from(controller)
+        apa_program_from(controller)

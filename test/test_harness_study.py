@@ -8,7 +8,7 @@ import pytest
 
 from uarm_control.cli.study import main as study
 from uarm_control.experiment import run_loop
-from uarm_control.laws import ApaExperiment, load_law, tau_d1
+from uarm_control.laws import ApaProgram, load_law, tau_d1
 from uarm_control.models import build_model
 from uarm_control.scoring import load_run, score_run
 from uarm_control.sim.config import RigConfig
@@ -31,7 +31,7 @@ def test_reduced_study_records_scores_and_reports(tmp_path, design_file, capsys)
     # the recorded, scored numbers equal E_tau and L2 computed independently from the ROS-free loop
     law = load_law("hinf", str(design_file), 1e-3)
     sim = RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"])
-    bare = run_loop(sim, ApaExperiment(build_model("uarm2"), law.gains, law.robust),
+    bare = run_loop(sim, ApaProgram(build_model("uarm2"), law.gains, law.robust),
                    lambda t: np.array([tau_d1(t) if t < 2.0 else 0.0, 0.0, 0.0]))
     e_tau = float(np.abs(bare.effort[1:]).sum() * 1e-3)
     error = np.where(np.isnan(bare.reference), 0.0, bare.reference - bare.position)
@@ -60,9 +60,9 @@ def test_the_study_runs_on_the_rig_it_is_given(tmp_path, design_file):
                   "--no-figures", "--rig", str(rig), "--design-file", str(design_file)]) == 0
     effort = load_run(out / "bags" / "ct_none").effort
     clean = run_loop(RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"]),
-                     ApaExperiment(build_model("uarm2"), load_law("ct", "", 1e-3).gains, None))
+                     ApaProgram(build_model("uarm2"), load_law("ct", "", 1e-3).gains, None))
     delayed = run_loop(RigSimulator(RigConfig(command_delay=3), configuration="APA", brakes_engaged=["joint3"]),
-                       ApaExperiment(build_model("uarm2"), load_law("ct", "", 1e-3).gains, None))
+                       ApaProgram(build_model("uarm2"), load_law("ct", "", 1e-3).gains, None))
     assert np.array_equal(effort, delayed.effort) and not np.array_equal(effort, clean.effort)
     with pytest.raises(SystemExit, match="nor a params file"):
         study(["--output", str(tmp_path / "other"), "--rig", "no_such_rig", "--no-progress"])

@@ -10,7 +10,7 @@ from reference_dynamics import uarm2_reference
 from uarm_control.contract import Phase
 from uarm_control.experiment import run_loop
 from uarm_control.laws import (
-    ApaExperiment,
+    ApaProgram,
     ApaSchedule,
     GatedDisturbance,
     PdGains,
@@ -107,7 +107,7 @@ def test_coupling_guard_bounds_m_bar():
 
 def bare_run(ideal, disturbance: str | None = None, gains=GAINS, **schedule):
     sim = RigSimulator(RigConfig(ideal=ideal), configuration="APA", brakes_engaged=["joint3"])
-    experiment = ApaExperiment(build_model("uarm2"), gains, schedule=ApaSchedule(**schedule))
+    experiment = ApaProgram(build_model("uarm2"), gains, schedule=ApaSchedule(**schedule))
     fn = None if disturbance is None else GatedDisturbance(disturbance, "joint1", sim.joint_names)
     return run_loop(sim, experiment, fn), experiment
 
@@ -134,7 +134,7 @@ def test_apa_ct_reaches_targets_within_half_a_degree_on_the_default_rig():
 
 def test_apa_waits_for_a_late_confirmation_and_faults_on_refusal():
     model = build_model("uarm2")
-    exp = ApaExperiment(model, GAINS)
+    exp = ApaProgram(model, GAINS)
     q = np.zeros(3)
     out = exp.step(0.0, q, q)
     assert {(r.joint, r.engage) for r in out.brake_requests} == {("joint3", True), ("joint2", False)}
@@ -155,7 +155,7 @@ def test_a_fault_before_the_first_state_gives_zero_torque_in_phase_255():
     """A supervision fault can come before the experiment's first state (the plant gone while the
     controller waits): every state is then answered with zero torque in phase 255, no brake call
     (before: a TypeError from the missing start time)."""
-    exp = ApaExperiment(build_model("uarm2"), GAINS)
+    exp = ApaProgram(build_model("uarm2"), GAINS)
     exp.fault("plant gone")
     out = exp.step(0.0, np.zeros(3), np.zeros(3))
     assert out.phase == Phase.FAULT and out.torque == [0.0, 0.0, 0.0] and out.brake_requests == []
@@ -168,7 +168,7 @@ def test_schedule_validation():
     with pytest.raises(ValueError):
         ApaSchedule(phase2_end=2.01)
     with pytest.raises(ValueError, match="UArm II"):
-        ApaExperiment(build_model("chen2link"), GAINS)
+        ApaProgram(build_model("chen2link"), GAINS)
 
 
 def test_computed_torque_guard_matches_the_partition_guard():

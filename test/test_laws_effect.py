@@ -49,17 +49,17 @@ TABLE_2 = {"phases": {"1": {"parameters": {"Kp": [20.0], "Kv": [20.0]}},
 def _captured_run(law: str, profile: str, design_file) -> list[tuple]:
     """Run the experiment; keep ``(t, q, qd, output, stage)`` of every state the law answered."""
     parts = build_experiment(experiment_parameters(law, profile, str(design_file)))
-    law_step = parts.controller.step
+    law_step = parts.program.step
     rows: list[tuple] = []
 
     def observed(t, q, qd):
         out = law_step(t, q, qd)
         if out is not None:
-            rows.append((t, np.array(q, float), np.array(qd, float), out, parts.controller.stage))
+            rows.append((t, np.array(q, float), np.array(qd, float), out, parts.program.stage))
         return out
 
-    parts.controller.step = observed
-    run_loop(parts.sim, parts.controller, parts.disturbance)
+    parts.program.step = observed
+    run_loop(parts.sim, parts.program, parts.disturbance)
     return rows
 
 

@@ -10,8 +10,8 @@ import pytest
 from uarm_control.contract import Phase
 from uarm_control.experiment import ExperimentParameters
 from uarm_control.laws.disturbances import steps_and_chirps
-from uarm_control.laws.output_feedback import OutputFeedbackExperiment
-from uarm_control.laws.parameters import output_feedback_experiment_from
+from uarm_control.laws.output_feedback import OutputFeedbackProgram
+from uarm_control.laws.parameters import output_feedback_program_from
 from uarm_control.models import build_model
 
 
@@ -33,7 +33,7 @@ class Recorded:
 def test_the_law_runs_the_controller_on_minus_the_motor_position():
     rng = np.random.default_rng(3)
     K = Recorded(0.5 * np.eye(2), rng.normal(size=(2, 1)), rng.normal(size=(1, 2)), np.array([[2.0]]))
-    experiment = OutputFeedbackExperiment(build_model("flexible_joint"), K, "motor", "motor", final_time=0.003)
+    experiment = OutputFeedbackProgram(build_model("flexible_joint"), K, "motor", "motor", final_time=0.003)
     x = np.zeros(2)
     for k, q_m in enumerate([0.1, -0.2, 0.05, 0.3]):
         out = experiment.step(k * 1e-3, [9.0, q_m], [0.0, 0.0])
@@ -47,9 +47,9 @@ def test_the_law_runs_the_controller_on_minus_the_motor_position():
 def test_the_law_needs_its_model_and_design_file():
     _, controller, _ = ExperimentParameters(controller={"law": "lmi_hinf"}).complete()
     with pytest.raises(ValueError, match="is for model flexible_joint"):
-        output_feedback_experiment_from(controller)
+        output_feedback_program_from(controller)
     with pytest.raises(ValueError, match="needs design_file"):
-        output_feedback_experiment_from({**controller, "model": "flexible_joint"})
+        output_feedback_program_from({**controller, "model": "flexible_joint"})
 
 
 def test_the_fig7_disturbance_as_read():

@@ -9,12 +9,12 @@ import pytest
 from uarm_control import seed001
 from uarm_control.contract import Phase
 from uarm_control.experiment import ExperimentParameters, build_experiment, run_loop
-from uarm_control.laws.parameters import tracking_experiment_from
+from uarm_control.laws.parameters import tracking_program_from
 from uarm_control.laws.tracking import (
     QuinticMove,
     ReferenceModel,
     RoboticHinfLaw,
-    TrackingExperiment,
+    TrackingProgram,
 )
 from uarm_control.models import build_model
 from uarm_control.synthesis.robotic_hinf import robotic_hinf_design
@@ -91,9 +91,9 @@ def test_the_value_function_decreases_along_the_perfect_model_closed_loop():
                     "reference": "reference_model", "final_time": 6.0},
         disturbance={"profile": "none"})
     parts = build_experiment(parameters)
-    run = run_loop(parts.sim, parts.controller, parts.disturbance)
+    run = run_loop(parts.sim, parts.program, parts.disturbance)
     reference = ReferenceModel(1.0, 0.0, 1.0, R_DRIVE, Q0)
-    V = np.array([parts.controller.law.value_function(q, qd, *reference.evaluate(t))
+    V = np.array([parts.program.law.value_function(q, qd, *reference.evaluate(t))
                   for t, q, qd in zip(run.time, run.position, run.velocity)])
     assert V[0] > 10.0 and V[-1] < 1e-3 * V[0]
     assert np.all(np.diff(V) < 0.0), f"V rose at {np.flatnonzero(np.diff(V) >= 0)[:5]}"
@@ -102,7 +102,7 @@ def test_the_value_function_decreases_along_the_perfect_model_closed_loop():
 def test_the_tracking_experiment_reports_its_phases():
     model = build_model("chen2link")
     law = RoboticHinfLaw(model, robotic_hinf_design(math.inf, 0.09 * np.eye(2), Q=np.eye(4)))
-    experiment = TrackingExperiment(model, law, lambda q0, qd0: QuinticMove(q0, [0.5, 0.5], 1.0, qd0), 2.0)
+    experiment = TrackingProgram(model, law, lambda q0, qd0: QuinticMove(q0, [0.5, 0.5], 1.0, qd0), 2.0)
     assert experiment.phase == Phase.IDLE and experiment.brake_joints == ()
     out = experiment.step(10.0, [0.0, 0.0], [0.0, 0.0])  # starts here: its t = 0
     assert (out.phase == Phase.PHASE1 and out.reference_joints == ("joint1", "joint2")
@@ -122,4 +122,4 @@ def test_the_tracking_experiment_reports_its_phases():
 def test_bad_chen_hinf_parameters_are_refused_with_a_reason(values, message):
     _, controller, _ = ExperimentParameters(controller={"law": "chen_hinf", **values}).complete()
     with pytest.raises(ValueError, match=message):
-        tracking_experiment_from(controller)
+        tracking_program_from(controller)

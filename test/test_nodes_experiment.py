@@ -30,9 +30,9 @@ from uarm_control.contract import (
 from uarm_control.experiment import ExperimentParameters, run_loop
 from uarm_control.harness.inprocess import RunSpec, run_experiment
 from uarm_control.harness.processes import stop_process
-from uarm_control.laws import ApaExperiment, load_law
+from uarm_control.laws import ApaProgram, load_law
 from uarm_control.laws.disturbances import tau_d1, tau_d2
-from uarm_control.laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
+from uarm_control.laws.parameters import CONTROLLER_PARAMETERS, control_program_from
 from uarm_control.models import build_model
 from uarm_control.nodes.common import (
     LATCHED_QOS,
@@ -200,7 +200,7 @@ def test_ros_lockstep_run_equals_the_bare_loop_bit_for_bit(domain_id, design_fil
     _, c = run(domain_id, "h2hinf", "td1", design_file=design_file)
     law = load_law("h2hinf", str(design_file), 1e-3)
     sim = RigSimulator(RigConfig(), configuration="APA", brakes_engaged=["joint3"])
-    bare = run_loop(sim, ApaExperiment(build_model("uarm2"), law.gains, law.robust),
+    bare = run_loop(sim, ApaProgram(build_model("uarm2"), law.gains, law.robust),
                    lambda t: np.array([tau_d1(t) if t < 2.0 else 0.0, 0.0, 0.0]))
     stamps, q = c.series()
     assert len(stamps) == len(bare.time)
@@ -251,7 +251,7 @@ def test_a_plain_rclpy_client_drives_the_controller_with_its_own_message_layout(
     parameters = {spec.name: spec.default for spec in CONTROLLER_PARAMETERS}
     plant = harness.add(PlainPlant(harness.context))
     controller = harness.add(ControllerNode(context=harness.context))
-    expected = controller_experiment_from(parameters)  # the same law, fed directly
+    expected = control_program_from(parameters)  # the same law, fed directly
     joints = list(expected.joints)
     assert harness.spin_until(lambda: plant.state_pub.get_subscription_count() > 0
                               and controller._command_pub.get_subscription_count() > 0

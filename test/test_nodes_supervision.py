@@ -75,8 +75,8 @@ def _spy_on_brakes(plant: PlantNode, refuse: bool = False) -> list[tuple[str, bo
 
 
 def _running(harness: Harness, controller: ControllerNode, plant: PlantNode | None = None, after: float = 0.2):
-    assert harness.spin_until(lambda: controller.experiment.phase == Phase.PHASE1
-                              and (plant is None or plant.sim.time > after), 30), controller.experiment.phase
+    assert harness.spin_until(lambda: controller.program.phase == Phase.PHASE1
+                              and (plant is None or plant.sim.time > after), 30), controller.program.phase
 
 
 # -- one driver per fault reason: set the run up, provoke the fault; returns where brake requests go
@@ -139,7 +139,7 @@ def _broken_law(harness, torque: Callable[[], list[float]] | None):
     controller = harness.add(ControllerNode(context=harness.context))
     witness = harness.add(Witness(harness.context))
     _running(harness, controller, plant)
-    original = controller.experiment.step
+    original = controller.program.step
 
     def broken(t, q, qd):
         if torque is None:
@@ -148,7 +148,7 @@ def _broken_law(harness, torque: Callable[[], list[float]] | None):
         if out is not None:
             out.torque = torque()
         return out
-    controller.experiment.step = broken
+    controller.program.step = broken
     return controller, witness, calls
 
 
@@ -170,8 +170,8 @@ def test_every_fault_reason_has_a_driver():
 @pytest.mark.parametrize("reason", list(FaultReason), ids=lambda r: r.name.lower())
 def test_a_fault_leaves_the_controller_alive_at_zero_torque_in_phase_255_with_every_brake_requested(harness, reason):
     controller, witness, brake_requests = DRIVERS[reason](harness)
-    assert harness.spin_until(lambda: controller.experiment.phase == Phase.FAULT, 20), controller.experiment.phase
-    assert controller.experiment.fault_reason.startswith(reason.value), controller.experiment.fault_reason
+    assert harness.spin_until(lambda: controller.program.phase == Phase.FAULT, 20), controller.program.phase
+    assert controller.program.fault_reason.startswith(reason.value), controller.program.fault_reason
     engage_all = {(joint, True) for joint in UARM_JOINTS}
     assert harness.spin_until(lambda: engage_all <= set(brake_requests), 10), brake_requests
     assert controller.fault_brakes_sent == set(UARM_JOINTS) and not controller.fault_brakes_pending
@@ -202,7 +202,7 @@ def test_a_long_callback_of_its_own_never_counts_as_the_plants_silence(harness):
     blocker.create_timer(0.05, block_once)
     harness.spin_until(lambda: blocked, 5)
     harness.spin_for(1.0)
-    assert controller.experiment.phase in (Phase.PHASE1, Phase.PHASE2), controller.experiment.fault_reason
+    assert controller.program.phase in (Phase.PHASE1, Phase.PHASE2), controller.program.fault_reason
 
 
 def _logs(folder: Path) -> str:

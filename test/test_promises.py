@@ -47,11 +47,11 @@ def test_autostart_false_waits_for_the_start_service_then_runs(harness):
     start = caller.create_client(Trigger, START_SERVICE)
     assert start.wait_for_service(timeout_sec=10)
     harness.spin_for(0.5)
-    assert controller.experiment.phase == Phase.IDLE and plant.steps_taken == 0
+    assert controller.program.phase == Phase.IDLE and plant.steps_taken == 0
     answer = harness.call(start, Trigger.Request())
     assert answer.success, answer.message
     assert harness.spin_until(lambda: plant.steps_taken >= 100, 30), plant.steps_taken
-    assert controller.experiment.phase == Phase.PHASE1
+    assert controller.program.phase == Phase.PHASE1
 
 
 def test_hold_after_done_false_ends_a_lockstep_run_at_the_final_time(harness):
@@ -61,7 +61,7 @@ def test_hold_after_done_false_ends_a_lockstep_run_at_the_final_time(harness):
     schedule = {"switch_time": 0.6, "phase1_duration": 0.5, "phase2_end": 1.5, "final_time": 1.6}
     controller = harness.add(ControllerNode(context=harness.context, parameter_overrides=overrides(
         {**schedule, "hold_after_done": False})))
-    assert harness.spin_until(lambda: controller.experiment.phase == Phase.DONE, 60)
+    assert harness.spin_until(lambda: controller.program.phase == Phase.DONE, 60)
     harness.spin_for(0.5)
     steps = plant.steps_taken
     harness.spin_for(0.5)

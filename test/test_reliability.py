@@ -277,25 +277,25 @@ def test_a_nonfinite_control_output_faults_and_is_never_published(harness):
     commands: list[list[float]] = []
     node = harness.add(Node("spy", context=harness.context))
     node.create_subscription(Float64MultiArray, COMMANDS, lambda m: commands.append(list(m.data)), RELIABLE_QOS)
-    assert harness.spin_until(lambda: controller.experiment.phase == Phase.PHASE1, 10)
-    original = controller.experiment.step
+    assert harness.spin_until(lambda: controller.program.phase == Phase.PHASE1, 10)
+    original = controller.program.step
 
     def broken(t, q, qd):
         out = original(t, q, qd)
         if out is not None:
             out.torque = [float("nan")] * 3
         return out
-    controller.experiment.step = broken
-    assert harness.spin_until(lambda: controller.experiment.phase == Phase.FAULT, 5)
+    controller.program.step = broken
+    assert harness.spin_until(lambda: controller.program.phase == Phase.FAULT, 5)
     faulted_at = len(commands)
-    assert "non-finite" in controller.experiment.fault_reason
+    assert "non-finite" in controller.program.fault_reason
     # the fault path: zero torque from then on, every brake requested and engaged, the node alive
     assert harness.spin_until(lambda: all(plant.sim.brake_state(i) for i in range(3)), 10), \
         [plant.sim.brake_state(i) for i in range(3)]
     assert all(np.all(np.isfinite(c)) for c in commands)
     assert commands[faulted_at - 1:] and all(c == [0.0, 0.0, 0.0] for c in commands[faulted_at:])
     assert commands[-1] == [0.0, 0.0, 0.0]
-    assert controller.experiment.phase == Phase.FAULT and controller.context.ok()
+    assert controller.program.phase == Phase.FAULT and controller.context.ok()
 
 
 @pytest.mark.parametrize("service, data, reason", [
@@ -308,10 +308,10 @@ def test_a_motor_or_brake_changed_by_someone_else_faults_the_run(harness, servic
     other = harness.add(Node("someone_else", context=harness.context))
     client = other.create_client(SetBool, service)
     until = 2.1 if "brake" in service else 0.3  # joint 2 is braked from 2.0 s on
-    assert harness.spin_until(lambda: plant.sim.time > until and controller.experiment.phase in (1, 2), 30)
+    assert harness.spin_until(lambda: plant.sim.time > until and controller.program.phase in (1, 2), 30)
     future = client.call_async(SetBool.Request(data=data))
-    assert harness.spin_until(lambda: controller.experiment.phase == Phase.FAULT, 10), controller.experiment.phase
-    assert reason in controller.experiment.fault_reason
+    assert harness.spin_until(lambda: controller.program.phase == Phase.FAULT, 10), controller.program.phase
+    assert reason in controller.program.fault_reason
     del future
 
 
@@ -322,13 +322,13 @@ def test_a_realtime_reset_restarts_the_controller(harness):
     phases: list[int] = []
     node = harness.add(Node("watch", context=harness.context))
     node.create_subscription(UInt8, PHASE, lambda m: phases.append(m.data), LATCHED_QOS)
-    assert harness.spin_until(lambda: plant.sim.time > 0.5 and controller.experiment.phase == 1, 15)
-    started = controller.experiment.t0
+    assert harness.spin_until(lambda: plant.sim.time > 0.5 and controller.program.phase == 1, 15)
+    started = controller.program.t0
     reset_at = plant.rules.stamp_ns * 1e-9
     assert harness.call(node.create_client(Trigger, RESET_SERVICE), Trigger.Request()).success
     # stamps go on in realtime; the reset shows on /uarm/actuators and the experiment starts again
-    assert harness.spin_until(lambda: controller.experiment.t0 not in (None, started), 10)
-    assert controller.experiment.t0 >= reset_at and controller.experiment.phase == Phase.PHASE1
+    assert harness.spin_until(lambda: controller.program.t0 not in (None, started), 10)
+    assert controller.program.t0 >= reset_at and controller.program.phase == Phase.PHASE1
 
 
 # -- processes: startup errors, kill -9 -------------------------------------------------------------
@@ -564,13 +564,13 @@ def test_junk_on_every_input_topic_in_realtime_leaves_the_rig_running(harness):
     # the valid states in the controller's depth-1 input before it takes them, so it stops answering;
     # the plant's 50-ms watchdog then holds the arm (zero torque, every brake) and the controller sees
     # the brakes change and faults. That safe outcome is what is asserted when it happens, not skipped.
-    if controller.experiment.phase == Phase.FAULT:
-        assert plant.watchdog_trips > 0 and "by someone else" in controller.experiment.fault_reason
+    if controller.program.phase == Phase.FAULT:
+        assert plant.watchdog_trips > 0 and "by someone else" in controller.program.fault_reason
         assert all(plant.sim.brake_state(j) for j in range(3))
         print(f"junk flood: the watchdog held the arm ({plant.watchdog_trips} trips); controller: "
-              f"{controller.experiment.fault_reason}")
+              f"{controller.program.fault_reason}")
     else:
-        assert controller.experiment.phase in (Phase.PHASE1, Phase.PHASE2, Phase.DONE)
+        assert controller.program.phase in (Phase.PHASE1, Phase.PHASE2, Phase.DONE)
         assert plant.watchdog_trips == 0
 
 

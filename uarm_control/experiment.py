@@ -30,7 +30,7 @@ from .laws.disturbances import GatedDisturbance
 from .laws.parameters import (
     CONTROLLER_PARAMETERS,
     DISTURBANCE_PARAMETERS,
-    controller_experiment_from,
+    control_program_from,
     gated_disturbance_from,
 )
 from .laws.program import ControlProgram
@@ -67,7 +67,7 @@ class Experiment:
     """The three parts of one run, ready to step."""
 
     sim: RigSimulator
-    controller: ControlProgram
+    program: ControlProgram
     disturbance: GatedDisturbance
 
 
@@ -81,13 +81,13 @@ def build_experiment(parameters: ExperimentParameters) -> Experiment:
     """
     plant, controller, disturbance = parameters.complete()
     sim = rig_from(plant)
-    return Experiment(sim, controller_experiment_from(controller), gated_disturbance_from(disturbance, sim.joint_names))
+    return Experiment(sim, control_program_from(controller), gated_disturbance_from(disturbance, sim.joint_names))
 
 
 def run_without_ros(parameters: ExperimentParameters, duration: float | None = None) -> ExperimentRun:
     """:func:`build_experiment` then :func:`run_loop`: the run the nodes make in lockstep, without ROS."""
     parts = build_experiment(parameters)
-    return run_loop(parts.sim, parts.controller, parts.disturbance, duration)
+    return run_loop(parts.sim, parts.program, parts.disturbance, duration)
 
 
 @dataclass

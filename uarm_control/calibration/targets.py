@@ -16,38 +16,38 @@ from ..scoring import load_run, score_run
 from ..scoring.bagdata import BagError, experiment_window
 from .objective import BagTarget, RunCase
 
-__all__ = ["TABLE_LAWS", "FIT_PROFILES", "HELD_OUT_PROFILES", "DESIGN_FILE_KEY", "table_cases", "setpoint_cases",
-           "bag_target"]
+__all__ = ["TABLE_LAWS", "FIT_DISTURBANCES", "HELD_OUT_DISTURBANCES", "DESIGN_FILE_KEY", "table_cases",
+           "setpoint_cases", "bag_target"]
 
 #: The seed's rows (no computed-torque row), the tables fitted (6 and 7) and the one held out (8).
 TABLE_LAWS = ROBUST_LAWS
-FIT_PROFILES = SEED000_DISTURBANCE_PROFILES[:2]
-HELD_OUT_PROFILES = SEED000_DISTURBANCE_PROFILES[2:]
+FIT_DISTURBANCES = SEED000_DISTURBANCE_PROFILES[:2]
+HELD_OUT_DISTURBANCES = SEED000_DISTURBANCE_PROFILES[2:]
 #: The bag's custom_data key naming the design file the run used (the study writes it).
 DESIGN_FILE_KEY = "design_file"
 
 
-def _case(law: str, profile: str, design_file: str, config: Path | None) -> RunCase:
-    parameters = experiment_parameters(law, profile, design_file, config)
-    return RunCase(law, profile, dict(parameters.controller), dict(parameters.disturbance))
+def _case(law: str, disturbance: str, design_file: str, config: Path | None) -> RunCase:
+    parameters = experiment_parameters(law, disturbance, design_file, config)
+    return RunCase(law, disturbance, dict(parameters.controller), dict(parameters.disturbance))
 
 
 def table_cases(design_file: str, config: Path | None = None) -> tuple[list[RunCase], list[RunCase]]:
     """The runs behind the fitted cells (Tables 6–7) and the held-out ones (Table 8)."""
-    fit = [_case(law, profile, design_file, config) for profile in FIT_PROFILES for law in TABLE_LAWS]
-    held = [_case(law, profile, design_file, config) for profile in HELD_OUT_PROFILES for law in TABLE_LAWS]
+    fit = [_case(law, disturbance, design_file, config) for disturbance in FIT_DISTURBANCES for law in TABLE_LAWS]
+    held = [_case(law, disturbance, design_file, config) for disturbance in HELD_OUT_DISTURBANCES for law in TABLE_LAWS]
     return fit, held
 
 
 def setpoint_cases(design_file: str, config: Path | None = None) -> list[RunCase]:
     """Every run of the study (computed torque and the four robust laws, each disturbance): the
     seed's text says each ends at its set-points (:data:`uarm_control.seed000.SETPOINT_TOLERANCE_DEG`)."""
-    return [_case(law, profile, design_file, config) for profile in SEED000_DISTURBANCE_PROFILES
+    return [_case(law, disturbance, design_file, config) for disturbance in SEED000_DISTURBANCE_PROFILES
             for law in (COMPUTED_TORQUE, *TABLE_LAWS)]
 
 
 def table_targets() -> dict[tuple[str, str], tuple[float, float]]:
-    """The printed (E_τ, L2) per (law, profile)."""
+    """The printed (E_τ, L2) per (law, disturbance)."""
     return dict(seed000.TABLES_6_8)
 
 
@@ -62,8 +62,8 @@ def bag_target(bag: Path | str, design_file: str | None = None, config: Path | N
         file where its law needs one.
     """
     custom: dict[str, Any] = read_custom_data(bag)
-    law, profile = custom.get("controller"), custom.get("disturbance")
-    if not law or not profile:
+    law, disturbance = custom.get("controller"), custom.get("disturbance")
+    if not law or not disturbance:
         raise BagError(f"{bag}: custom_data must name its controller and disturbance (recorder parameters "
                        f"controller:=, disturbance:=); it has {custom}")
     design = design_file or custom.get(DESIGN_FILE_KEY, "")
@@ -73,5 +73,5 @@ def bag_target(bag: Path | str, design_file: str | None = None, config: Path | N
         raise BagError(f"{bag}: design file {design} does not exist")
     run = experiment_window(load_run(bag))
     score = score_run(run)
-    return BagTarget(str(bag), _case(law, profile, design, config), run.position, run.effort,
+    return BagTarget(str(bag), _case(law, disturbance, design, config), run.position, run.effort,
                      indexes=(score.E_tau, score.L2_deg))

@@ -2,11 +2,11 @@
 
 The markdown has the campaign's header (whatever the caller gives), the summary tables, the
 failure rates, the seed's claims with their verdicts (:mod:`.statistics`), the sensitivity
-top-5 per law and profile, and the figures, linked by relative paths:
+top-5 per law and disturbance, and the figures, linked by relative paths:
 
-figures/campaign_E_tau.png           E_τ per law, one panel per disturbance profile
-figures/campaign_L2.png              L2² per law, one panel per disturbance profile
-figures/campaign_sensitivity_L2.png  the top features' Spearman ρ with L2², per law and profile
+figures/campaign_E_tau.png           E_τ per law, one panel per disturbance
+figures/campaign_L2.png              L2² per law, one panel per disturbance
+figures/campaign_sensitivity_L2.png  the top features' Spearman ρ with L2², per law and disturbance
 
 Figures are drawn on :class:`matplotlib.figure.Figure` objects with the Agg canvas (no pyplot, no
 global backend selection) and written whole (:func:`uarm_control.atomic.save_figure`); the
@@ -48,7 +48,7 @@ FIGURES_DIR = "figures"
 E_TAU_FIGURE = "campaign_E_tau.png"
 L2_FIGURE = "campaign_L2.png"
 SENSITIVITY_FIGURE = "campaign_sensitivity_L2.png"
-#: Features listed (and drawn) per law and profile in the sensitivity section.
+#: Features listed (and drawn) per law and disturbance in the sensitivity section.
 TOP_FEATURES = 5
 
 _UNITS = {"E_tau": "N·m·s", "L2_sq_deg": "°²", "L2_deg": "°"}
@@ -114,7 +114,7 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
 # -- figures ---------------------------------------------------------------------------------------------------
 def _box_figure(runs: Sequence[Mapping[str, Any]], metric: str, laws: list[str], disturbances: list[str],
                 path: Path) -> Path | None:
-    """Box plots of ``metric`` per law, one panel per profile, the seed's value marked; None if no
+    """Box plots of ``metric`` per law, one panel per disturbance, the seed's value marked; None if no
     run is scored."""
     scores = cell_scores(runs, metric)
     if not scores:
@@ -260,7 +260,7 @@ def _claim_lines(results: Sequence[ClaimResult]) -> list[str]:
              "interval is at the **Bonferroni-corrected** two-sided level 1 − 0.05/m, so that the claim as a "
              "whole is tested at family-wise 95 %. An ordering *holds* if its interval is above 0, is "
              "*reversed* if below 0, else *undecided*; a claim *survives* if all its orderings hold, *fails* if "
-             "one is reversed, else is *undecided*. Only laws and profiles present in the data are tested. "
+             "one is reversed, else is *undecided*. Only laws and disturbances present in the data are tested. "
              "The L2 claims compare L2² (per sample ln of the L2² ratio is twice that of L2: the same verdicts).",
              "", *_table(["claim", "verdict", "comparisons m", "level", "samples", "whole claim holds in"],
                          [[r.claim.id, f"**{r.verdict}**", str(r.m), _pct(r.confidence) if r.m else "–",
@@ -278,16 +278,16 @@ def _claim_lines(results: Sequence[ClaimResult]) -> list[str]:
         body = [[c.disturbance, f"{c.better} < {c.worse}", str(c.n), _g(c.ratio), _g(c.mean_log_ratio),
                  f"[{_g(c.interval[0])}, {_g(c.interval[1])}]" if c.verdict != TOO_FEW else TOO_FEW,
                  _pct(c.share_better), _p(c.p_value), c.verdict] for c in r.comparisons]
-        lines += ["", *_table(["profile", "A < B", "pairs", "B/A (geom. mean)", "mean ln(B/A)", f"{level} interval",
+        lines += ["", *_table(["disturbance", "A < B", "pairs", "B/A (geom. mean)", "mean ln(B/A)", f"{level} interval",
                                "share A < B", "sign-test p", "verdict"], body)]
         if r.untested:
-            lines += ["", "Not tested (law or profile absent): "
+            lines += ["", "Not tested (law or disturbance absent): "
                       + ", ".join(f"{a} < {b} in {d}" for a, b, d in r.untested) + "."]
     return lines
 
 
 def _sensitivity_lines(entries: Sequence[Mapping[str, Any]], rows: Sequence[Mapping[str, Any]]) -> list[str]:
-    lines = ["", "Per law and profile, over the scored runs, the perturbed features (per-joint parameters "
+    lines = ["", "Per law and disturbance, over the scored runs, the perturbed features (per-joint parameters "
              "flattened, constants and the noise seed left out) ranked by |Spearman ρ| with the score; ρ² is the "
              "share of the score's rank variance the feature explains alone. A first-order, monotone screen: it "
              "does not see interactions or non-monotone effects; chosen because ranks are robust to the heavy "
@@ -371,7 +371,7 @@ def write_report(runs: Iterable[Mapping[str, Any]], directory: Path | str, *,
         return ["", f"![{caption}]({FIGURES_DIR}/{path.name})"] if path is not None else []
 
     lines += ["", "## Summary", *_summary_lines(rows),
-              *embed("E_tau", "E_τ per law and profile"), *embed("L2_sq_deg", "L2² per law and profile")]
+              *embed("E_tau", "E_τ per law and disturbance"), *embed("L2_sq_deg", "L2² per law and disturbance")]
     lines += ["", "## Failures", *_failure_lines(rows), "", "### Where the joints ended", *_final_error_lines(rows)]
     lines += ["", "## The seed's claims", *_claim_lines(claims)]
     lines += ["", "## Sensitivity", *_sensitivity_lines(entries, rows),

@@ -91,14 +91,15 @@ def nominal_nodes(rig: str = DEFAULT_RIG, config: Path | None = None) -> tuple[d
     return nominal, node_parameters(CONTROLLER_NODE, config), node_parameters(DISTURBANCE_NODE, config)
 
 
-def sweep_run(seed: int, sample: int, law: str, profile: str,
+def sweep_run(seed: int, sample: int, law: str, disturbance: str,
               nodes: tuple[dict[str, Any], dict[str, Any], dict[str, Any]], bag: str = "") -> SweepRun:
-    """The run of ``(sample, law, profile)`` of seed ``seed``: sample ``sample``'s true rig
+    """The run of ``(sample, law, disturbance)`` of seed ``seed``: sample ``sample``'s true rig
     around ``nodes``' nominal one (:func:`nominal_nodes`), the nominal controller with ``law``."""
-    nominal, controller, disturbance = nodes
+    nominal, controller, disturbance_node = nodes
     params = sample_parameters(seed, sample, nominal)
-    return SweepRun(sample, law, profile, params, perturbed_plant(nominal, params),
-                    {**controller, "law": law, "design_file": ""}, {**disturbance, "profile": profile}, bag=bag)
+    return SweepRun(sample, law, disturbance, params, perturbed_plant(nominal, params),
+                    {**controller, "law": law, "design_file": ""}, {**disturbance_node, "profile": disturbance},
+                    bag=bag)
 
 
 def _identity(options: SweepOptions, nominal: dict, controller: dict, disturbance: dict) -> dict[str, Any]:
@@ -194,9 +195,9 @@ def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, pla
     """Run ``missing`` on the cluster, saving the results file after each arrival."""
     from .execution import RunError, open_cluster, run_on_cluster
     bags = (out / "bags").resolve()
-    tasks = [sweep_run(options.seed, sample, law, profile, nodes,
-                       bag=str(bags / f"s{sample:04d}_{law}_{profile}") if options.bags else "")
-             for sample, law, profile in missing]
+    tasks = [sweep_run(options.seed, sample, law, disturbance, nodes,
+                       bag=str(bags / f"s{sample:04d}_{law}_{disturbance}") if options.bags else "")
+             for sample, law, disturbance in missing]
     if design_text is None and any(law != COMPUTED_TORQUE for _, law, _ in missing):
         # before the cluster starts: the synthesis forks its solvers (synthesis.bounded), and a
         # process is forked only while it has no other threads

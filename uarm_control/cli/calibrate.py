@@ -29,7 +29,7 @@ from ..calibration.objective import L2_READINGS, BagObjective, TableObjective, m
 from ..calibration.output import write_report, write_rig_file
 from ..calibration.procedure import AnalysisOptions, calibrate_rig
 from ..calibration.space import PHYSICAL_FIT, parse_fit
-from ..calibration.targets import HELD_OUT_PROFILES, bag_target, setpoint_cases, table_cases, table_targets
+from ..calibration.targets import HELD_OUT_DISTURBANCES, bag_target, setpoint_cases, table_cases, table_targets
 from ..contract import PLANT_NODE
 from ..experiment import ExperimentParameters
 from ..harness.config import RIGS, rig_plant_parameters
@@ -190,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"set-points: {len(report['setpoints']) - len(missed)} of {len(report['setpoints'])} runs within "
                   f"{seed000.SETPOINT_TOLERANCE_DEG} deg" + (f"; missed: {', '.join(missed)}" if missed else ""))
         print(f"mean |ln(ours/seed)|: fitted cells {report['fit_mean_abs_log_ratio']:.3f}, "
-              f"held-out {', '.join(seed000.DISTURBANCE_TABLES[p][0] for p in HELD_OUT_PROFILES)} "
+              f"held-out {', '.join(seed000.DISTURBANCE_TABLES[p][0] for p in HELD_OUT_DISTURBANCES)} "
               f"{report['held_out_mean_abs_log_ratio']:.3f}")
     return 0
 

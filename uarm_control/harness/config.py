@@ -95,13 +95,13 @@ def rig_params_arguments(rig: str = "default", directory: Path | None = None) ->
     return ["--params-file", str(Path(rig).resolve())]
 
 
-def experiment_parameters(law: str, profile: str, design_file: str = "", directory: Path | None = None,
+def experiment_parameters(law: str, disturbance: str, design_file: str = "", directory: Path | None = None,
                           rig: str = "default") -> ExperimentParameters:
     """The parameters of one seed-000 run: the params files of ``directory`` (default: the shipped
-    ones), the plant of ``rig`` (:func:`rig_plant_parameters`), with ``law``, ``profile`` and
+    ones), the plant of ``rig`` (:func:`rig_plant_parameters`), with ``law``, ``disturbance`` and
     ``design_file`` (not used by ``ct``, which then takes Table 2's gains)."""
     return ExperimentParameters(
         plant=rig_plant_parameters(rig, directory),
         controller={**node_parameters(CONTROLLER_NODE, directory), "law": law,
                     "design_file": "" if law == COMPUTED_TORQUE else str(design_file)},
-        disturbance={**node_parameters(DISTURBANCE_NODE, directory), "profile": profile})
+        disturbance={**node_parameters(DISTURBANCE_NODE, directory), "profile": disturbance})

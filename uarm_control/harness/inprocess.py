@@ -161,8 +161,8 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
         settle = time.monotonic() + 0.2
         while time.monotonic() < settle:
             executor.spin_once(timeout_sec=0.01)
-        outcome = RunOutcome(spec, int(controller.experiment.phase), plant.sim.time, plant.steps_taken,
-                             time.monotonic() - wall0, plant.sim.q.tolist(), controller.experiment.fault_reason)
+        outcome = RunOutcome(spec, int(controller.program.phase), plant.sim.time, plant.steps_taken,
+                             time.monotonic() - wall0, plant.sim.q.tolist(), controller.program.fault_reason)
         if outcome.final_phase == Phase.FAULT and raise_on_fault:
             raise RuntimeError(f"run {spec.label} faulted: {outcome.fault_reason}")
         return outcome

@@ -161,7 +161,7 @@ class _Monitor(Node):
                 self.plant_health = {value.key: value.value for value in status.values}
 
 
-def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path, *, domain_id: int,
+def run_in_processes(law: str, disturbance: str, design_file: Path | str, bag: Path, *, domain_id: int,
                      storage: str = "sqlite3", config: Path | None = None, mode: str = REALTIME,
                      stall_timeout: float = 120.0, on_progress: Callable[[float], None] | None = None,
                      rig: str = "default") -> dict:
@@ -203,13 +203,13 @@ def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path,
     lockstep = mode == LOCKSTEP
     try:
         nodes.start(EXECUTABLES[RECORDER_NODE], "-p", f"output:={bag}", "-p", f"storage:={storage}",
-                    "-p", f"controller:={law}", "-p", f"disturbance:={profile}")
+                    "-p", f"controller:={law}", "-p", f"disturbance:={disturbance}")
         wait("the recorder", lambda: RECORDER_NODE in monitor.get_node_names())
         nodes.start(EXECUTABLES[PLANT_NODE], *rig_params_arguments(rig, config), "-p", f"mode:={mode}")
         wait("the plant and the recorder's subscription",
              lambda: monitor.states > (0 if lockstep else 10) and monitor.count_subscribers(JOINT_STATES) >= 2)
         disturbance_args = [] if lockstep else ["-p", "time_origin:=experiment"]
-        nodes.start(EXECUTABLES[DISTURBANCE_NODE], *params_file(DISTURBANCE_NODE), "-p", f"profile:={profile}",
+        nodes.start(EXECUTABLES[DISTURBANCE_NODE], *params_file(DISTURBANCE_NODE), "-p", f"profile:={disturbance}",
                     *disturbance_args)
         if lockstep:  # the plant must wait for the disturbance of step 0 already
             wait("the plant to see the disturbance node's answer",
@@ -232,7 +232,7 @@ def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path,
             if on_progress is not None and monitor.last_stamp is not None and start_stamp is not None:
                 on_progress((monitor.last_stamp - start_stamp) * 1e-9)
             if Phase.FAULT in monitor.phases:
-                raise RuntimeError(f"{law}/{profile}: the controller faulted; see {logs / 'controller.log'}")
+                raise RuntimeError(f"{law}/{disturbance}: the controller faulted; see {logs / 'controller.log'}")
             return Phase.DONE in monitor.phases
         wait("phase 3 (done)", done)
         if lockstep:  # the last state (t = T_f) reaches the monitor and the recorder
@@ -250,6 +250,6 @@ def run_in_processes(law: str, profile: str, design_file: Path | str, bag: Path,
         context.try_shutdown()
     bad = {name: code for name, code in codes.items() if code != 0}
     if bad:
-        raise RuntimeError(f"{law}/{profile}: processes exited with {bad}; logs in {logs}")
+        raise RuntimeError(f"{law}/{disturbance}: processes exited with {bad}; logs in {logs}")
     return {"mode": f"{mode}, separate processes", "plant_time_s": plant_time, "steps": None,
             "wall_time_in_processes_s": round(time.monotonic() - wall0, 3), "logs": str(logs)}

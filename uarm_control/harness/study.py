@@ -75,7 +75,7 @@ class StudyRun:
     """One law × disturbance of the study (picklable: it may run in a worker process)."""
 
     law: str
-    profile: str
+    disturbance: str
     design_file: str
     bag: str
     storage: str
@@ -86,7 +86,7 @@ class StudyRun:
 
     @property
     def label(self) -> str:
-        return f"{self.law}/{self.profile}"
+        return f"{self.law}/{self.disturbance}"
 
 
 @dataclass
@@ -152,8 +152,8 @@ def run_design(out: Path, design_file: str | None, log: Callable[[str], None]) -
 
 def _run_lockstep(run: StudyRun, bag: Path, domain: int, progress: Callable[[float], None] | None) -> dict:
     config = Path(run.config) if run.config else None
-    spec = RunSpec(experiment_parameters(run.law, run.profile, run.design_file, config, rig=run.rig))
-    recorder = recorder_factory(bag, storage=run.storage, controller=run.law, disturbance=run.profile,
+    spec = RunSpec(experiment_parameters(run.law, run.disturbance, run.design_file, config, rig=run.rig))
+    recorder = recorder_factory(bag, storage=run.storage, controller=run.law, disturbance=run.disturbance,
                                 design_file="" if run.law == COMPUTED_TORQUE else run.design_file)
     outcome = run_experiment(spec, domain_id=domain, extra_nodes=[recorder], on_progress=progress, quiet=True,
                              raise_on_fault=False)
@@ -176,10 +176,10 @@ def run_one(run: StudyRun, domain: int | None = None,
             return run_one(run, claimed, progress)
     bag = Path(run.bag)
     t0 = time.perf_counter()
-    record: dict[str, Any] = {"law": run.law, "disturbance": run.profile, "bag": str(bag)}
+    record: dict[str, Any] = {"law": run.law, "disturbance": run.disturbance, "bag": str(bag)}
     try:
         if run.realtime:
-            outcome = run_in_processes(run.law, run.profile, run.design_file, bag, domain_id=domain,
+            outcome = run_in_processes(run.law, run.disturbance, run.design_file, bag, domain_id=domain,
                                        storage=run.storage, config=Path(run.config) if run.config else None,
                                        on_progress=progress, rig=run.rig)
             outcome["fault_reason"] = ""
@@ -200,7 +200,7 @@ def run_one(run: StudyRun, domain: int | None = None,
     record["scoring_time_s"] = round(time.perf_counter() - t1, 3)
     record["complete"] = bool(score is not None and score.complete and not record["fault_reason"])
     if score is not None and run.figures:
-        figure = bag.parent.parent / "figures" / f"{run.law}_{run.profile}.png"
+        figure = bag.parent.parent / "figures" / f"{run.law}_{run.disturbance}.png"
         figure.parent.mkdir(exist_ok=True)
         plot_run(data, figure, score)
         record["figure"] = str(figure)
@@ -225,8 +225,8 @@ def run_all(options: StudyOptions, design: Callable[[], Path],
     results: dict[int, tuple[dict[str, Any], RunScore | None]] = {}
 
     def study_run(index: int, design_file: Path | str) -> StudyRun:
-        law, profile = combos[index]
-        return StudyRun(law, profile, str(design_file), str(options.output / "bags" / f"{law}_{profile}"),
+        law, disturbance = combos[index]
+        return StudyRun(law, disturbance, str(design_file), str(options.output / "bags" / f"{law}_{disturbance}"),
                         options.storage, options.realtime, str(options.config) if options.config else None,
                         options.figures, options.rig)
 
@@ -257,9 +257,9 @@ def run_all(options: StudyOptions, design: Callable[[], Path],
                     try:
                         result = future.result()
                     except Exception as error:  # a worker that died: the run's record says so
-                        law, profile = combos[index]
-                        result = ({"law": law, "disturbance": profile,
-                                   "bag": str(options.output / "bags" / f"{law}_{profile}"),
+                        law, disturbance = combos[index]
+                        result = ({"law": law, "disturbance": disturbance,
+                                   "bag": str(options.output / "bags" / f"{law}_{disturbance}"),
                                    "plant_time_s": None, "complete": False,
                                    "fault_reason": f"{type(error).__name__}: {error}"}, None)
                     done(index, result)

@@ -2,7 +2,7 @@
 dynamics, the robust controller and how a law is loaded, reference trajectories, the disturbances
 of seed 000 and the APA experiment as a pure state machine; :mod:`.parameters` builds them from
 the nodes' parameters."""
-from .apa import ApaExperiment, ApaSchedule, Stage
+from .apa import ApaProgram, ApaSchedule, Stage
 from .computed_torque import ComputedTorque, PdGains, computed_torque
 from .disturbances import PROFILES as DISTURBANCE_PROFILES
 from .disturbances import GatedDisturbance, disturbance_profile, tau_d1, tau_d2
@@ -16,7 +16,7 @@ from .robust import (
 )
 from .trajectory import QuinticSegment
 
-__all__ = ["ApaExperiment", "ApaSchedule", "BrakeRequest", "ControlOutput", "ControlProgram", "Stage", "ComputedTorque",
+__all__ = ["ApaProgram", "ApaSchedule", "BrakeRequest", "ControlOutput", "ControlProgram", "Stage", "ComputedTorque",
            "PdGains", "RobustController", "computed_torque", "DISTURBANCE_PROFILES", "GatedDisturbance",
            "disturbance_profile", "tau_d1", "tau_d2", "LawSetup", "default_gains", "load_law",
            "robust_correction", "QuinticSegment"]

@@ -23,7 +23,7 @@ done (``t ≥ t0 + final_time``, 5 s)
 
 Brake confirmations are *required at fixed plant times* rather than acted on when they arrive:
 their arrival depends on wall-clock latency, the settle deadlines do not, so lockstep runs stay
-bit-identical. If a confirmation is missing at its deadline :meth:`ApaExperiment.step`
+bit-identical. If a confirmation is missing at its deadline :meth:`ApaProgram.step`
 returns ``None`` ("wait"); a refused request faults the run (zero torque, phase 255).
 All times are plant times; nothing here reads the plant's true parameters.
 """
@@ -100,7 +100,7 @@ class _Pending:
     result: tuple[bool, str] | None = None
 
 
-class ApaExperiment:
+class ApaProgram:
     """Controller logic of the APA experiment, one call of :meth:`step` per plant state.
 
     Parameters

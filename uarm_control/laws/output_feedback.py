@@ -3,7 +3,7 @@
 The flexible joint of seed 004 is controlled from the motor position only: the discrete
 controller ``x[k+1] = A x[k] + B y[k]``, ``u[k] = C x[k] + D y[k]`` (positive feedback, the
 convention of its design file) takes ``y = w − q_m`` (``w`` the set-point, 0 for regulation) and
-its output is the motor torque. :class:`OutputFeedbackExperiment` is what the controller node runs
+its output is the motor torque. :class:`OutputFeedbackProgram` is what the controller node runs
 for ``law:=lmi_hinf`` / ``lmi_hinf_nominal``: it starts at the first state, reports phase 1 while
 running and phase 3 from ``final_time`` on (still controlling).
 """
@@ -21,7 +21,7 @@ from .program import ControlOutput
 from .run_state import RunState
 from .tracking import TrackingSchedule
 
-__all__ = ["LinearController", "OutputFeedbackExperiment"]
+__all__ = ["LinearController", "OutputFeedbackProgram"]
 
 _EPS = 1e-9
 
@@ -34,7 +34,7 @@ class LinearController(Protocol):
     def step(self, x: np.ndarray, y: Sequence[float]) -> tuple[np.ndarray, np.ndarray]: ...
 
 
-class OutputFeedbackExperiment(RunState):
+class OutputFeedbackProgram(RunState):
     """``u = K(w − q_measured)`` applied to ``actuated``, one :meth:`step` per plant state."""
 
     def __init__(self, model: RobotModel, controller: LinearController, measured: str, actuated: str,

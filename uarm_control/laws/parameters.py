@@ -1,6 +1,6 @@
 """The controller's and the disturbance node's parameters, and the pure objects built from them.
 
-The node shells declare these specs and hand the values to :func:`controller_experiment_from`
+The node shells declare these specs and hand the values to :func:`control_program_from`
 (the APA experiment of seed 000, or a tracking run with seed 001's law) / :func:`gated_disturbance_from`;
 the ROS-free experiment (:mod:`uarm_control.experiment`) calls the same functions on the same
 values (the shipped ``config/*.yaml`` over these defaults), so a ROS run and a ROS-free run build
@@ -34,14 +34,14 @@ from ..contract import (
 from ..models import build_model
 from ..synthesis.robotic_hinf import load_design_case, robotic_hinf_design
 from ..synthesis.seed004.design_file import load_seed004_controller
-from .apa import ApaExperiment, ApaSchedule
+from .apa import ApaProgram, ApaSchedule
 from .disturbances import GatedDisturbance
-from .output_feedback import OutputFeedbackExperiment
+from .output_feedback import OutputFeedbackProgram
 from .robust import load_law
-from .tracking import QuinticMove, ReferenceModel, RoboticHinfLaw, TrackingExperiment
+from .tracking import QuinticMove, ReferenceModel, RoboticHinfLaw, TrackingProgram
 
 __all__ = ["CONTROLLER_PARAMETERS", "DISTURBANCE_PARAMETERS", "TIME_ORIGINS", "REFERENCES", "control_period",
-           "controller_experiment_from", "apa_experiment_from", "tracking_experiment_from",
+           "control_program_from", "apa_program_from", "tracking_program_from",
            "gated_disturbance_from"]
 
 #: ``reference`` values of ``law:=chen_hinf``: quintic moves to ``targets_deg``, or eq. 6 of seed 001.
@@ -120,8 +120,8 @@ POSITIVE_CONTROLLER_PARAMETERS = ("final_time", "brake_settle_time")
 OPTIONAL_CONTROLLER_TIMEOUTS = ("state_timeout", "brake_answer_timeout")
 
 
-def controller_experiment_from(
-        values: Mapping[str, Any]) -> ApaExperiment | TrackingExperiment | OutputFeedbackExperiment:
+def control_program_from(
+        values: Mapping[str, Any]) -> ApaProgram | TrackingProgram | OutputFeedbackProgram:
     """What the controller node runs for the parameters ``values``: seed 000's APA experiment for
     its laws, a tracking run for ``chen_hinf``."""
     for name in POSITIVE_CONTROLLER_PARAMETERS:
@@ -134,13 +134,13 @@ def controller_experiment_from(
         if value is not None and not (isinstance(value, (int, float)) and not math.isnan(value) and value >= 0):
             raise ValueError(f"{name} must be >= 0 (0: off), got {value!r}")
     if values["law"] == CHEN_HINF:
-        return tracking_experiment_from(values)
+        return tracking_program_from(values)
     if values["law"] in SEED004_METHODS:
-        return output_feedback_experiment_from(values)
-    return apa_experiment_from(values)
+        return output_feedback_program_from(values)
+    return apa_program_from(values)
 
 
-def output_feedback_experiment_from(values: Mapping[str, Any]) -> OutputFeedbackExperiment:
+def output_feedback_program_from(values: Mapping[str, Any]) -> OutputFeedbackProgram:
     """``law:=lmi_hinf`` / ``lmi_hinf_nominal`` (seed 004): the discrete controller of that method
     from a seed-004 ``design_file`` on the flexible joint, ``u`` (motor torque) ``= K (−q_m)``."""
     if values["model"] != FLEXIBLE_JOINT:
@@ -151,7 +151,7 @@ def output_feedback_experiment_from(values: Mapping[str, Any]) -> OutputFeedback
     controller = load_seed004_controller(values["design_file"], values["law"], dt=period)
     model = build_model(FLEXIBLE_JOINT)
     motor = FLEXIBLE_JOINT_JOINTS[1]
-    return OutputFeedbackExperiment(model, controller, motor, motor, float(values["final_time"]))
+    return OutputFeedbackProgram(model, controller, motor, motor, float(values["final_time"]))
 
 
 def _diagonal(values: Sequence[float], n: int, name: str) -> list[float]:
@@ -173,7 +173,7 @@ def _matrix(values: Sequence[float], n: int, name: str) -> np.ndarray:
     return np.diag(_diagonal(entries, n, name))
 
 
-def tracking_experiment_from(values: Mapping[str, Any]) -> TrackingExperiment:
+def tracking_program_from(values: Mapping[str, Any]) -> TrackingProgram:
     """``law:=chen_hinf``: seed 001's law on the nominal ``model`` (every joint active), tracking
     quintic moves or the reference model of eq. 6 until ``final_time``.
 
@@ -213,10 +213,10 @@ def tracking_experiment_from(values: Mapping[str, Any]) -> TrackingExperiment:
             return ReferenceModel(kp, kv, kr, drive, start, period=period)
     else:
         raise ValueError(f"reference must be one of {REFERENCES}, got {values['reference']!r}")
-    return TrackingExperiment(model, law, reference, float(values["final_time"]), period)
+    return TrackingProgram(model, law, reference, float(values["final_time"]), period)
 
 
-def apa_experiment_from(values: Mapping[str, Any]) -> ApaExperiment:
+def apa_program_from(values: Mapping[str, Any]) -> ApaProgram:
     """The APA experiment of the controller parameters ``values`` (on the nominal UArm II model).
 
     Raises
@@ -234,7 +234,7 @@ def apa_experiment_from(values: Mapping[str, Any]) -> ApaExperiment:
     kernel = str(values.get("kernel", kernels.AUTO))
     law = load_law(values["law"], values["design_file"], period, values["kv_phase1"], kernel)
     # the APA experiment is seed 000's, on the UArm II: its nominal model is the controller's model
-    return ApaExperiment(build_model(UARM2), law.gains, law.robust, schedule,
+    return ApaProgram(build_model(UARM2), law.gains, law.robust, schedule,
                          coupling_floor=values["coupling_floor"], period=period, kernel=kernel)
 
 

@@ -1,12 +1,12 @@
-"""The law interface: what every experiment the controller node (or the ROS-free loop) runs offers.
+"""The law interface: what every control program the controller node (or the ROS-free loop) runs offers.
 
 A *control program* answers each plant state ``(t, q, q̇)`` with a :class:`ControlOutput`
 (torques, phase, reference, brake requests) or ``None`` while it waits for a brake confirmation;
 it is driven on plant time only, so the same program gives the same answers in the nodes and in
 :func:`uarm_control.experiment.run_loop`. Implemented by
-:class:`~uarm_control.laws.apa.ApaExperiment` (seed 000),
-:class:`~uarm_control.laws.tracking.TrackingExperiment` (seed 001) and
-:class:`~uarm_control.laws.output_feedback.OutputFeedbackExperiment` (seed 004); the type checker
+:class:`~uarm_control.laws.apa.ApaProgram` (seed 000),
+:class:`~uarm_control.laws.tracking.TrackingProgram` (seed 001) and
+:class:`~uarm_control.laws.output_feedback.OutputFeedbackProgram` (seed 004); the type checker
 verifies each against :class:`ControlProgram` where the node and the loop take one.
 """
 from __future__ import annotations
@@ -55,7 +55,7 @@ class Schedule(Protocol):
 
 
 class ControlProgram(Protocol):
-    """One experiment's controller logic, one :meth:`step` per plant state."""
+    """One experiment's control logic (its program), one :meth:`step` per plant state."""
 
     #: Why it faulted (``""`` while it has not).
     fault_reason: str

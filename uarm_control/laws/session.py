@@ -115,7 +115,7 @@ class ControlSession:
     Parameters
     ----------
     program:
-        The experiment it drives (one :meth:`~ControlProgram.step` per answered state).
+        The program it drives (one :meth:`~ControlProgram.step` per answered state).
     autostart:
         Start at the first state (else after :meth:`start`, and again after every reset).
     hold_after_done:

@@ -14,7 +14,7 @@ perfect model the closed loop is ``M_0 ż̃₁ + (C_0 + R⁻¹) z̃₁ = d`` and
 The references: the reference model of eq. 6 (:class:`ReferenceModel`, seed 001's experiment) or
 a quintic move to set-points (:class:`QuinticMove`, the UArm II in configuration AAA). The
 torque is held over each control period (ZOH), so the feedforward ``q̈_r`` is the reference's
-mean acceleration over the coming period, as in seed 000's law. :class:`TrackingExperiment` is
+mean acceleration over the coming period, as in seed 000's law. :class:`TrackingProgram` is
 the state machine the controller node runs (idle → tracking, reported as phase 1 → done at
 ``final_time``, phase 3).
 """
@@ -36,7 +36,7 @@ from .program import ControlOutput
 from .run_state import RunState
 from .trajectory import QuinticSegment
 
-__all__ = ["Reference", "ReferenceModel", "QuinticMove", "RoboticHinfLaw", "TrackingExperiment"]
+__all__ = ["Reference", "ReferenceModel", "QuinticMove", "RoboticHinfLaw", "TrackingProgram"]
 
 #: Comparison tolerance for plant times (s): stamps are whole nanoseconds.
 _EPS = 1e-9
@@ -171,7 +171,7 @@ class TrackingSchedule:
             raise ValueError(f"final_time must be a positive number, got {self.final_time}")
 
 
-class TrackingExperiment(RunState):
+class TrackingProgram(RunState):
     """Controller logic of a tracking run on a fully actuated arm, one :meth:`step` per plant state.
 
     Starts at the first state (its time is ``t = 0`` of the reference), reports phase 1 while

@@ -1,7 +1,7 @@
 """``controller``: node ``uarm_controller``, computed torque + robust law with phase switching.
 
 A thin shell over a control program (:class:`~uarm_control.laws.program.ControlProgram`: the APA
-experiment, or a tracking or output-feedback run) and the client-side session around it
+program, or a tracking or output-feedback one) and the client-side session around it
 (:class:`uarm_control.laws.session.ControlSession`, whose rules the ROS-free loop shares): answers
 every new plant state (each stamp once, so it works in lockstep and realtime alike) with
 
@@ -10,7 +10,7 @@ every new plant state (each stamp once, so it works in lockstep and realtime ali
   stamped with the state it answers,
 - ``/uarm/controller/phase`` (transient local) whenever the phase changes,
 
-and calls ``/uarm/<joint>/brake`` when the experiment needs it. Two rules keep lockstep runs
+and calls ``/uarm/<joint>/brake`` when the program needs it. Two rules keep lockstep runs
 bit-identical whatever the wall-clock latencies: the command answering the state at which a
 brake request is made is held until the plant acknowledges the request on ``/uarm/actuators``
 (so the request takes effect at that state's plant time), and brake answers are required by
@@ -18,18 +18,18 @@ fixed plant-time deadlines (``brake_settle_time`` after the request) — if one 
 holds its answer to that state until it arrives (in lockstep the plant waits). ``law:=ct`` is
 computed torque with PD only; ``h2``, ``hinf``, ``h2hinf``, ``mu``
 add the discrete controller of that method from ``design_file``. The node's parameters and the
-experiment they build are in :mod:`uarm_control.laws.parameters`; the brake-acknowledgement rule
+program they build are in :mod:`uarm_control.laws.parameters`; the brake-acknowledgement rule
 in :func:`uarm_control.sim.lockstep.requests_registered`. Without ``autostart`` the
-experiment starts at the first state after a call of ``/uarm/controller/start``. If the plant is
+program starts at the first state after a call of ``/uarm/controller/start``. If the plant is
 reset (``/uarm/reset``: its stamps go backwards in lockstep, the reset count in ``/uarm/actuators``
-changes in realtime) the experiment is reset too, once. The node keeps what is ROS: the brake
+changes in realtime) the program is reset too, once. The node keeps what is ROS: the brake
 calls and their futures, the wall-clock supervision, the publishers and the logs.
 
 Supervision (:mod:`uarm_control.laws.supervision`): a plant that leaves the ROS graph faults the run
 in both modes; no wall-clock timeout faults a plant that is alive but slow (``state_timeout`` and
 ``brake_answer_timeout`` are opt-in for realtime rigs and never count time this node was blocked).
 The fault path never raises: phase 255, zero torque, and an engage request to every brake of the
-experiment's joints, sent as soon as (and whenever) the brake service is there; from then on every
+program's joints, sent as soon as (and whenever) the brake service is there; from then on every
 state is answered with zero torque (the law is not asked again), so a lockstep plant steps on and
 the brakes engage. Every callback is
 guarded: an unexpected error is logged with its traceback and faults the run instead of killing the node.
@@ -61,7 +61,7 @@ from ..contract import (
     Phase,
     brake_service,
 )
-from ..laws.parameters import CONTROLLER_PARAMETERS, controller_experiment_from
+from ..laws.parameters import CONTROLLER_PARAMETERS, control_program_from
 from ..laws.program import BrakeRequest, ControlOutput, ControlProgram
 from ..laws.session import RUNNING, Answer, ControlSession, Reply
 from ..laws.supervision import FaultReason, PlantWatch, SilenceClock
@@ -111,7 +111,7 @@ class ControllerNode(ContractNode):
         p = declare_parameters(self, CONTROLLER_PARAMETERS)
         self.law: str = p["law"]
         #: The program's session: start, resets, brake requests and answers, held command, fault hold.
-        self.session = ControlSession(controller_experiment_from(p), autostart=bool(p["autostart"]),
+        self.session = ControlSession(control_program_from(p), autostart=bool(p["autostart"]),
                                       hold_after_done=bool(p["hold_after_done"]))
         self.start_after_subscribers = int(p["start_after_subscribers"])
         self.gate = StampGate()
@@ -143,23 +143,23 @@ class ControllerNode(ContractNode):
         self._phase_pub = self.create_publisher(UInt8, PHASE, LATCHED_QOS)
         self._state_sub = self.create_subscription(JointState, JOINT_STATES, self._on_state, LATEST_QOS, raw=True)
         self.create_subscription(JointState, ACTUATORS, self._on_actuators, LATCHED_QOS)
-        # one client per joint of the experiment, made now: the fault path creates nothing
+        # one client per joint of the program, made now: the fault path creates nothing
         self._joint_brake_clients = {j: self.create_client(SetBool, brake_service(j), qos_profile=SERVICE_QOS)
-                         for j in self.experiment.joints}
-        self._brake_clients = {j: self._joint_brake_clients[j] for j in self.experiment.brake_joints}
+                         for j in self.program.joints}
+        self._brake_clients = {j: self._joint_brake_clients[j] for j in self.program.brake_joints}
         self.create_service(Trigger, START_SERVICE, self._on_start, qos_profile=SERVICE_QOS)
         self.create_timer(0.01, self._poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # the hot path's messages, serialized (uarm_control.wire): one writer per layout
         self._command_writer: ArrayWriter | None = None
         self._reference_writers: dict[tuple, JointStateWriter] = {}
-        #: Completed when the experiment reaches phase 3 (done) or 255 (fault).
+        #: Completed when the program reaches phase 3 (done) or 255 (fault).
         self.finished = Future()
         self._publish_phase(Phase.IDLE)
         self.get_logger().info(f"law {self.law}, targets {p['targets_deg']} deg, "
                                f"{'autostart' if self.session.autostart else 'waiting for ' + START_SERVICE}")
 
     @property
-    def experiment(self) -> ControlProgram:
+    def program(self) -> ControlProgram:
         """The control program (the session's)."""
         return self.session.program
 
@@ -168,12 +168,12 @@ class ControllerNode(ContractNode):
         if self.session.start():
             response.success, response.message = True, "starting at the next plant state"
         else:
-            response.success, response.message = False, f"already running (phase {int(self.experiment.phase)})"
+            response.success, response.message = False, f"already running (phase {int(self.program.phase)})"
         return response
 
     def _restart(self, why: str) -> None:
         """The session saw a plant reset (it is back to idle): drop the state, the calls, the watch."""
-        self.get_logger().info(f"{why}: experiment reset")
+        self.get_logger().info(f"{why}: program reset")
         self._calls.clear()
         self._waiting = None
         self.gate.forget()
@@ -183,7 +183,7 @@ class ControllerNode(ContractNode):
 
     @_guarded
     def _on_state(self, data: bytes) -> None:
-        msg, problem = read_state(data, self.experiment.joints)  # before the gate: junk never moves it
+        msg, problem = read_state(data, self.program.joints)  # before the gate: junk never moves it
         if problem is not None:
             self.rejected_states += 1
             self.get_logger().error(f"{JOINT_STATES} message ignored: {problem}", throttle_duration_sec=1.0)
@@ -202,7 +202,7 @@ class ControllerNode(ContractNode):
         self._answer_waiting()
 
     def _ready_to_start(self) -> bool:
-        """The experiment starts only when its brake services and its listeners are there:
+        """The program starts only when its brake services and its listeners are there:
         otherwise its first brake requests (or a recorder's first messages) would wait on
         discovery, which in realtime costs plant time."""
         if not all(client.service_is_ready() for client in self._brake_clients.values()):
@@ -233,15 +233,15 @@ class ControllerNode(ContractNode):
 
     # -- supervision --------------------------------------------------------------------------------
     def _fault(self, reason: str) -> None:
-        """Stop the run: phase 255, zero torque, every brake of the experiment's joints requested.
+        """Stop the run: phase 255, zero torque, every brake of the program's joints requested.
         Never raises (each step is tried on its own and a failure logged)."""
         try:
-            if self.experiment.phase == Phase.FAULT and self._published_phase == Phase.FAULT:
+            if self.program.phase == Phase.FAULT and self._published_phase == Phase.FAULT:
                 return
             self.session.fault(reason)
             self._waiting = None
-            self.fault_brakes_pending = set(self.experiment.joints)
-            self.get_logger().error(f"fault: {self.experiment.fault_reason}; zero torque, brakes requested")
+            self.fault_brakes_pending = set(self.program.joints)
+            self.get_logger().error(f"fault: {self.program.fault_reason}; zero torque, brakes requested")
         except Exception as error:  # noqa: BLE001 - the fault path must not raise
             self.get_logger().error(f"fault handling: {error!r}")
 
@@ -275,7 +275,7 @@ class ControllerNode(ContractNode):
         for future, clock in self._calls.values():
             if not future.done():
                 clock.tick(now)
-        if self.experiment.phase not in RUNNING:
+        if self.program.phase not in RUNNING:
             return
         if now >= self._next_graph_check:
             self._next_graph_check = now + GRAPH_CHECK_PERIOD
@@ -351,9 +351,9 @@ class ControllerNode(ContractNode):
             self._names = msg.name
             self._command_writer = ArrayWriter(len(self._names))
             try:
-                self._index = [self._names.index(j) for j in self.experiment.joints]
+                self._index = [self._names.index(j) for j in self.program.joints]
             except ValueError:
-                self.get_logger().error(f"{JOINT_STATES} names {self._names} lack the joints {self.experiment.joints}",
+                self.get_logger().error(f"{JOINT_STATES} names {self._names} lack the joints {self.program.joints}",
                                         throttle_duration_sec=5.0)
                 self._waiting = None
                 return
@@ -370,7 +370,7 @@ class ControllerNode(ContractNode):
             # lockstep plant keeps stepping and the requested brakes engage
             self._publish_torque(answer)
             return
-        if answer.kind is Reply.FAULTED:  # the experiment faulted itself (a refused brake request)
+        if answer.kind is Reply.FAULTED:  # the program faulted itself (a refused brake request)
             self._fault(answer.reason)
             return
         output = answer.output
@@ -385,10 +385,10 @@ class ControllerNode(ContractNode):
         elif answer.kind is Reply.COMMAND:
             self._publish_torque(answer)
         # HOLD: published once the plant has registered the requests (_on_actuators);
-        # SILENT: the experiment is over, no more commands (a lockstep plant stops here)
+        # SILENT: the program is over, no more commands (a lockstep plant stops here)
 
     def _publish_torque(self, answer: Answer) -> None:
-        """Publish an answer's torques (the experiment's joints) in the plant's joint order."""
+        """Publish an answer's torques (the program's joints) in the plant's joint order."""
         assert self._names is not None  # set by the state answered
         torque = [0.0] * len(self._names)
         for i, value in zip(self._index, answer.torque):

@@ -1,7 +1,7 @@
 """Statistics of a campaign's records: summaries, the seed's orderings with paired bootstrap
 confidence, and a sensitivity ranking of the perturbed parameters.
 
-A campaign runs every law under every disturbance profile on the same ``N`` perturbed rigs: the
+A campaign runs every law under every disturbance on the same ``N`` perturbed rigs: the
 sample index ``i`` is the same rig for every law, so two laws are compared *paired* over the
 samples (the rig-to-rig spread, which is common to both, cancels in the per-sample ratio).
 
@@ -9,7 +9,7 @@ One module a question:
 
 cells        the records per (law, disturbance) and their scores (a repeated run counts once)
 summary      summary_table: per (law, disturbance) counts, mean / sd / percentiles, failure rates
-comparison   paired_comparison: "A < B" on a metric in a profile, mean paired log ratio, bootstrap
+comparison   paired_comparison: "A < B" on a metric in a disturbance, mean paired log ratio, bootstrap
              interval, sign test, verdict
 claims       evaluate_claims: the seed's claims (``seed000.CLAIMS``) as verdicts, Bonferroni-corrected
 sensitivity  sensitivity_ranking: |Spearman ρ| of every perturbed feature against a metric

@@ -1,4 +1,4 @@
-"""The seed's claims (``seed000.CLAIMS``) as verdicts: every ordering of a claim in every profile,
+"""The seed's claims (``seed000.CLAIMS``) as verdicts: every ordering of a claim under every disturbance,
 at a Bonferroni-corrected level, and the share of samples in which the whole claim holds."""
 from __future__ import annotations
 
@@ -26,15 +26,15 @@ class ClaimResult:
     verdict : str
         :data:`SURVIVES` (every comparison holds at the corrected level), :data:`FAILS` (one is
         reversed), :data:`UNDECIDED`, :data:`TOO_FEW` (no comparison has 2 pairs) or
-        :data:`NOT_TESTED` (none of its comparisons has its laws and profile in the data).
+        :data:`NOT_TESTED` (none of its comparisons has its laws and disturbance in the data).
     m : int
         Comparisons tested.
     confidence : float
         The Bonferroni-corrected level of every interval, ``1 − 0.05 / m``.
     comparisons : tuple of Comparison
-        The tested comparisons, profile by profile.
+        The tested comparisons, disturbance by disturbance.
     untested : tuple of (str, str, str)
-        ``(A, B, disturbance)`` of the comparisons whose laws or profile are absent.
+        ``(A, B, disturbance)`` of the comparisons whose laws or disturbance are absent.
     n_samples : int
         Samples where every tested comparison is scored.
     share_all : float
@@ -53,9 +53,9 @@ class ClaimResult:
 
 def evaluate_claim(runs: Iterable[Mapping[str, Any]], claim: Claim, *, level: float = 0.05,
                    n_resamples: int = N_RESAMPLES, seed: int = BOOTSTRAP_SEED) -> ClaimResult:
-    """A claim's verdict: every comparison, in every profile, at a Bonferroni-corrected level.
+    """A claim's verdict: every comparison, under every disturbance, at a Bonferroni-corrected level.
 
-    Only comparisons whose two laws and profile are in the data are tested; their number is
+    Only comparisons whose two laws and disturbance are in the data are tested; their number is
     ``m``, and each interval is the two-sided ``1 − level / m`` percentile bootstrap interval, so
     that the claim as a whole (all ``m`` orderings at once) survives at family-wise level
     ``1 − level`` (Bonferroni, valid whatever the dependence between the comparisons).

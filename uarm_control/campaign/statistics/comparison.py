@@ -1,4 +1,4 @@
-"""The paired comparison "A < B" of two laws on a metric in a profile, over the samples (rigs)
+"""The paired comparison "A < B" of two laws on a metric in a disturbance, over the samples (rigs)
 where both are scored: mean paired log ratio, seeded percentile bootstrap interval, exact sign
 test, verdict."""
 from __future__ import annotations
@@ -28,7 +28,7 @@ HOLDS, REVERSED, UNDECIDED, TOO_FEW = "holds", "reversed", "undecided", "too few
 
 @dataclass(frozen=True)
 class Comparison:
-    """The paired comparison "``better`` < ``worse``" on ``metric`` in profile ``disturbance``.
+    """The paired comparison "``better`` < ``worse``" on ``metric`` under disturbance ``disturbance``.
 
     Attributes
     ----------
@@ -118,7 +118,7 @@ def _bootstrap_means(d: np.ndarray, n_resamples: int, seed: int) -> np.ndarray:
 def paired_comparison(runs: Iterable[Mapping[str, Any]], metric: str, disturbance: str, better: str,
                       worse: str, *, confidence: float = 0.95, n_resamples: int = N_RESAMPLES,
                       seed: int = BOOTSTRAP_SEED) -> Comparison:
-    """How surely ``better``'s ``metric`` is lower than ``worse``'s in profile ``disturbance``.
+    """How surely ``better``'s ``metric`` is lower than ``worse``'s under disturbance ``disturbance``.
 
     Over the samples where both runs are scored, the statistic is the mean paired log ratio
     ``mean_i ln(B_i / A_i)`` (``A`` = ``better``, ``B`` = ``worse``; scores at or below zero are
@@ -132,7 +132,7 @@ def paired_comparison(runs: Iterable[Mapping[str, Any]], metric: str, disturbanc
     metric : str
         ``E_tau``, ``L2_sq_deg`` or ``L2_deg``.
     disturbance : str
-        The profile.
+        The disturbance.
     better, worse : str
         Laws ``A`` and ``B`` of the ordering ``A < B``.
     confidence : float, optional
