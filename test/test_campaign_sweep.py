@@ -82,7 +82,8 @@ def test_a_perturbed_rig_builds_and_differs_from_the_nominal_one():
 def test_failures_are_judged_by_the_issue_rules():
     effort = np.array([[0.5, 0.0, -1.9], [2.0, 0.0, 1.0]])
     limits, active = [2.0, 2.0, 2.0], [True, False, True]
-    assert judge([0.5, -0.5, 0.0], effort[:1], limits, active, "") == []          # exactly 0.5 deg: not missed
+    assert judge([0.5, -1.0, 0.5], effort[:1], limits, active, "") == []  # exactly 0.5 / 1.0 / 0.5 deg: not missed
+    assert judge([0.0, 1.01, 0.0], effort[:1], limits, active, "") == ["target: joint 2 off by +1.010 deg"]
     reasons = judge([0.51, 0.0, 0.0], effort, limits, active, "")
     assert [r.split(":")[0] for r in reasons] == ["target", "torque_limit"]
     assert "joint 1 in 1 samples" in reasons[1]

@@ -19,6 +19,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .. import seed000
 from ..atomic import atomic_write_text
 from ..errors import UarmError
 
@@ -32,8 +33,9 @@ RUN_FIELDS = ("sample", "law", "disturbance", "params", "E_tau", "L2_deg", "L2_s
               "failed", "failure", "worker", "wall_s")
 TARGET, TORQUE_LIMIT, FAULT = "target", "torque_limit", "fault"
 FAILURE_KINDS = (TARGET, TORQUE_LIMIT, FAULT)
-#: A run misses its target when a joint ends further than this from it (°).
-TARGET_TOLERANCE_DEG = 0.5
+#: A run misses its target when a joint ends further than this from it (°), per joint: the seed's
+#: text read as targets (:data:`uarm_control.seed000.SETPOINT_TOLERANCE_DEG`, assumptions C2e).
+TARGET_TOLERANCE_DEG: tuple[float, ...] = seed000.SETPOINT_TOLERANCE_DEG
 
 
 def run_key(record: Mapping[str, Any]) -> tuple[int, str, str]:

@@ -248,8 +248,8 @@ def _final_error_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
                      *(_g(medians[j]) if j < len(medians) else "–" for j in range(joints))])
     head = ["law", "disturbance", "max_j abs(e_j) p50", "p95", *(f"median abs(e_{j + 1})" for j in range(joints))]
     return ["", *_table(head, body), "",
-            f"Final error e = target − measured position at T_f (°); the target counts as missed beyond "
-            f"{TARGET_TOLERANCE_DEG:g}°."]
+            "Final error e = target − measured position at T_f (°); the target counts as missed beyond "
+            + ", ".join(f"{t:g}° on joint {j + 1}" for j, t in enumerate(TARGET_TOLERANCE_DEG)) + "."]
 
 
 def _claim_lines(results: Sequence[ClaimResult]) -> list[str]:

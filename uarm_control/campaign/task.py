@@ -75,14 +75,14 @@ def design_path(design_text: str) -> Path:
 
 def judge(final_error_deg: list[float], effort: np.ndarray | None, torque_limit: list[float],
           active: list[bool], fault_reason: str) -> list[str]:
-    """The run's failure reasons (``records``' kinds): a joint ending more than
+    """The run's failure reasons (``records``' kinds): a joint ending more than its
     :data:`TARGET_TOLERANCE_DEG` off its target; an active joint's applied torque reaching its
     limit (``effort`` is saturated at the limit by the amplifier, so reaching it is hitting it);
     a fault."""
     reasons = []
     if fault_reason:
         reasons.append(f"{FAULT}: {fault_reason}")
-    missed = [(j, e) for j, e in enumerate(final_error_deg) if not abs(e) <= TARGET_TOLERANCE_DEG]
+    missed = [(j, e) for j, e in enumerate(final_error_deg) if not abs(e) <= TARGET_TOLERANCE_DEG[j]]
     if missed:
         reasons.append(f"{TARGET}: " + ", ".join(f"joint {j + 1} off by {e:+.3f} deg" for j, e in missed))
     if effort is not None and effort.size:

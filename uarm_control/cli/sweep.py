@@ -3,8 +3,8 @@
 For each sample i (a true rig drawn around the calibrated one from seed S and i alone:
 ``docs/assumptions.md``, P1-P12), each law and each disturbance, one run through the nodes in
 lockstep exactly as the study runs them (the controllers keep the nominal model and design),
-scored (E_tau, L2) and judged (failed: a joint more than 0.5 deg off its target, a torque limit
-hit, or a fault). One run is one Dask task on its own ROS domain.
+scored (E_tau, L2) and judged (failed: a joint more than 0.5 deg (joints 1, 3) or 1.0 deg (joint 2)
+off its target, a torque limit hit, or a fault). One run is one Dask task on its own ROS domain.
 
 Writes ``DIR/results.json`` (one record per run, saved as each arrives), ``DIR/design.json``,
 ``DIR/report.md`` and ``DIR/figures/*.png`` (statistics, the seed's orderings with their
