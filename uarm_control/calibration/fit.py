@@ -51,6 +51,8 @@ class FitOptions:
     seed: int = 0
     refine_evaluations: int = 40
     """Budget of the compass-search refinement around DE's best (0: none)."""
+    global_search: bool = True
+    """Differential evolution first (else the compass search alone, from the start: a local refit)."""
 
 
 @dataclass
@@ -118,12 +120,16 @@ def fit_rig(objective: Callable[[np.ndarray], float], fit: Sequence[FitParameter
                 return True
             return False
 
-        result = differential_evolution(objective, bounds, x0=start, integrality=integrality, workers=mapper,
-                                        updating="deferred", popsize=max(1, members // max(1, dims)),
-                                        maxiter=generations, seed=options.seed, polish=False, tol=0.0,
-                                        init="latinhypercube", callback=callback)
-        best_x, best_loss = (np.array(result.x), float(result.fun)) if result.fun <= start_loss else (start, start_loss)
-        evaluations = int(result.nfev) + 1
+        if options.global_search:
+            result = differential_evolution(objective, bounds, x0=start, integrality=integrality, workers=mapper,
+                                            updating="deferred", popsize=max(1, members // max(1, dims)),
+                                            maxiter=generations, seed=options.seed, polish=False, tol=0.0,
+                                            init="latinhypercube", callback=callback)
+            best_x, best_loss = ((np.array(result.x), float(result.fun)) if result.fun <= start_loss
+                                 else (start, start_loss))
+            evaluations = int(result.nfev) + 1
+        else:  # a local refit from the start: the compass search only
+            best_x, best_loss, evaluations = start, start_loss, 1
         if options.refine_evaluations and state["stopped_by"] == "evaluation budget":
             best_x, best_loss, used, state["stopped_by"] = _compass(
                 objective, best_x, best_loss, fit, mapper, options.refine_evaluations,

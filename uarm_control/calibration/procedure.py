@@ -6,7 +6,8 @@
    parameter its sensitivity, the collinearity index) and per parameter its slice across the
    whole range; a parameter with a flat slice, or the weakest of a collinear set, is **held** at
    its start value;
-3. if any is held, the rest is fitted again from the first fit's values, and analysed again;
+3. if any is held, the rest is fitted again from the first fit's values (the compass search: the
+   global search has found their region), and analysed again;
 4. per fitted parameter its profile (the loss against its value, the others re-fitted).
 
 The objective must offer ``residuals(x)`` besides ``__call__(x)`` (the calibration objectives do).
@@ -14,6 +15,7 @@ The objective must offer ``residuals(x)`` besides ``__call__(x)`` (the calibrati
 from __future__ import annotations
 
 import copy
+import dataclasses
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -126,8 +128,9 @@ def calibrate_rig(objective: ResidualObjective, base_plant: Mapping[str, Any], o
             if p.label in held:
                 p.apply(start, p.current(base_plant))
         refit = _restricted(objective, fitted)
-        if fitted:
-            result = fit_rig(refit, fitted, start, options, progress=progress)
+        if fitted:  # from the first fit's optimum, which the global search found: a local refit
+            local = dataclasses.replace(options, global_search=False)
+            result = fit_rig(refit, fitted, start, local, progress=progress)
         else:
             loss = float(_restricted(objective, [])(np.zeros(0)))
             result = FitResult({}, dict(base_plant), loss, first.start_loss, 0, 0, 0.0, "nothing identifiable to fit")

@@ -70,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fit every --fit parameter even where the targets do not identify it (report only)")
     p.add_argument("--profile-points", type=int, default=AnalysisOptions.profile_points,
                    help="points of each fitted parameter's profile (0: none)")
+    p.add_argument("--profile-rounds", type=int, default=AnalysisOptions.profile_rounds,
+                   help="compass rounds re-fitting the others at each profile point")
     p.add_argument("--slice-points", type=int, default=AnalysisOptions.slice_points,
                    help="points of each parameter's slice, which decides what is held (at least 2)")
     p.add_argument("--no-setpoint-targets", action="store_true",
@@ -148,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"calibrate: {error}", file=sys.stderr)
         return 2
     analysis = AnalysisOptions(hold_unidentified=not args.no_hold, profile_points=args.profile_points,
-                               slice_points=args.slice_points)
+                               profile_rounds=args.profile_rounds, slice_points=args.slice_points)
     if fit:
         calibration = calibrate_rig(objective, base, options, analysis, progress=not args.no_progress, log=log)
         result, identifiability = calibration.result, calibration.report
