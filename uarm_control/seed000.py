@@ -50,10 +50,13 @@ E2_PHASE1: tuple[tuple[float, ...], ...] = ((0.0,), (0.01,))
 E1_PHASE2_ENTRIES: tuple[tuple[int, int, float], ...] = (
     (0, 0, 1.0), (0, 4, -1000.0), (0, 6, -1.0), (1, 1, 1.0), (1, 5, -1000.0), (1, 7, -1.0))
 E1_PHASE2_SHAPE = (4, 8)
-#: The seed prints 10 where our repaired ``E2`` has ``e``; 0.01 is the reading used (the E2
-#: sweep in docs/design.md shows γ for 10, 1, 0.1, 0.01).
+#: The seed prints ``E2 = [0 0 10]ᵀ``: the magnitude ``e`` of the repaired ``E2`` is the printed 10
+#: (the design follows the printed numbers; only the shape is ours: assumptions, *Synthesis*).
 PHASE2_E2_PRINTED: float = 10.0
-PHASE2_E2_READING: float = 0.01
+#: The reading used before issue 20: "10" as a damaged ``10⁻²`` (phase 1's value), chosen because it
+#: brings Table 5's phase-2 γ near 0.999, i.e. read from a table we compare with. Not the default;
+#: kept for ``design --phase2-e2 0.01`` and the measured comparison in docs/assumptions.md (O-list).
+PHASE2_E2_PHASE1_ANALOGY: float = 0.01
 
 # -- disturbances, eqs. 26–27 (printed d_1, d_2 read as the onset times t_d1, t_d2: assumptions C9) --
 TAU_D1_AMPLITUDE, TAU_D1_DECAY, TAU_D1_FREQUENCY, T_D1 = 0.5, 3.0, 4.0 * math.pi, 0.25

@@ -47,8 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="phase-1 Kv (missing in seed Table 2; default 20)")
     p.add_argument("--eps", type=float, default=None,
                    help="performance-weight epsilon, absolute (default 1e-4 = 0.01 %%)")
-    p.add_argument("--phase2-e2", type=float, default=0.01,
-                   help="entry of the repaired phase-2 E2 (default 0.01)")
+    p.add_argument("--phase2-e2", type=float, default=DesignOptions.phase2_e2,
+                   help="entry e of the repaired phase-2 E2 = [[0,0],[0,0],[e,0],[0,e]] (default: the "
+                        f"printed {DesignOptions.phase2_e2:g}; 0.01 is the reading used before issue 20)")
     p.add_argument("--hinf-margin", type=float, default=1e-2,
                    help="central H-infinity controller at (1 + margin) gamma_opt (default 0.01)")
     p.add_argument("--mixed-margin", type=float, default=1e-2,

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .. import seed000
 from ..contract import RATE_RANGE_HZ
 
 __all__ = ["DesignOptions", "MIN_PHASE2_E2"]
@@ -30,7 +31,8 @@ class DesignOptions:
     beta : float
         Mixed H2/H∞ ``β`` (``z∞ = E1 x + β E2 u``).
     phase2_e2 : float
-        Entry of the repaired phase-2 ``E2 = [[0, 0], [0, 0], [e, 0], [0, e]]``.
+        Entry ``e`` of the repaired phase-2 ``E2 = [[0, 0], [0, 0], [e, 0], [0, e]]``; default the
+        seed's printed 10 (:data:`uarm_control.seed000.PHASE2_E2_PRINTED`).
     mixed_margin : float
         The mixed design is run at ``(1 + mixed_margin) γ_opt`` of its H∞ channel.
     mu_max_iter, mu_max_order : int
@@ -57,7 +59,7 @@ class DesignOptions:
     hinf_rtol: float = 1e-4
     hinf_margin: float = 1e-2
     beta: float = 0.1
-    phase2_e2: float = 0.01
+    phase2_e2: float = seed000.PHASE2_E2_PRINTED
     mixed_margin: float = 1e-2
     mu_max_iter: int = 4
     mu_max_order: int = 4

@@ -157,14 +157,15 @@ def diagonal_weight_ss(scalar: tuple[np.ndarray, ...], n: int) -> tuple[np.ndarr
     return (np.kron(eye, a), np.kron(eye, b), np.kron(eye, c), np.kron(eye, d))
 
 
-def seed_mixed_weights(phase: int, phase2_e2: float = seed000.PHASE2_E2_READING
+def seed_mixed_weights(phase: int, phase2_e2: float = seed000.PHASE2_E2_PRINTED
                        ) -> tuple[np.ndarray, np.ndarray]:
     """``E1``, ``E2`` of the mixed design (seed 000, after Table 4), phase 2 repaired.
 
     Phase 1 as printed: ``E1 = [[1, 0, 0, −1], [0, 0, 0, 0]]``, ``E2 = [0, 0.01]ᵀ``.
     Phase 2 (printed 3×8 ``E1`` with a garbled entry and a 3×1 ``E2``): the garbled entry of row 1
     (column 6) is 0 by the pattern of row 2; a fourth zero row is added so that
-    ``E2 = [[0, 0], [0, 0], [e, 0], [0, e]]`` gives ``R2 = e² I₂ > 0`` with ``E1ᵀ E2 = 0``.
+    ``E2 = [[0, 0], [0, 0], [e, 0], [0, e]]`` gives ``R2 = e² I₂ > 0`` with ``E1ᵀ E2 = 0``;
+    ``e = phase2_e2``, by default the printed 10 (:data:`uarm_control.seed000.PHASE2_E2_PRINTED`).
     """
     if phase == 1:
         return np.array(seed000.E1_PHASE1), np.array(seed000.E2_PHASE1)
