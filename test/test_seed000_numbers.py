@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 #: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
@@ -80,3 +81,40 @@ def test_table5_mixed_design_bounds_its_channel_near_its_optimum(design):
         assert entry["gamma"] <= (1 + details["margin"]) * details["gamma_opt_channel"] * (1 + 1e-6)
     assert _method(design, 1, "h2hinf")["gamma"] == pytest.approx(TABLE_5[1]["h2hinf"],
                                                                                      rel=PHASE1_RTOL)
+
+
+#: Seed 000 after Table 4 as printed: phase-1 ``E2 = [0 0.01]ᵀ``, phase-2 ``E2 = [0 0 10]ᵀ``.
+PRINTED_E2 = {1: (0.0, 0.01), 2: (0.0, 0.0, 10.0)}
+#: The phase-2 mixed design with the old reading E2 = 0.01 (docs/design.md before issue 20, main e1f435a):
+#: γ of the constrained channel and that channel's optimum.
+OLD_PHASE2_MIXED = {"gamma": 1.0684, "gamma_opt_channel": 1.0578}
+#: The channel optimum with the printed E2 = 10 as the E2 sweep of docs/design.md computed it
+#: (``studies.e2_study``, another code path than the design) before issue 20 made it the default.
+SWEEP_PHASE2_CHANNEL_OPT_E2_10 = 20.1201
+
+
+def test_the_mixed_design_follows_the_printed_e2(design):
+    """issue 20: the design uses the seed's printed E2 magnitudes (phase 2: 10 on the repaired 4×2
+    shape), not the 0.01 that brought Table 5's phase-2 γ near the seed's 0.999."""
+    np.testing.assert_array_equal(np.asarray(_method(design, 1, "h2hinf")["details"]["E2"]).ravel(), PRINTED_E2[1])
+    E2 = np.asarray(_method(design, 2, "h2hinf")["details"]["E2"])
+    assert E2.shape == (4, 2)
+    assert sorted(E2.ravel())[-2:] == [max(PRINTED_E2[2])] * 2 and np.count_nonzero(E2) == 2
+    assert design["options"]["phase2_e2"] == max(PRINTED_E2[2])
+    details = _method(design, 2, "h2hinf")["details"]
+    assert details["gamma_opt_channel"] == pytest.approx(SWEEP_PHASE2_CHANNEL_OPT_E2_10, rel=1e-3)
+    # twenty times the seed's 0.999: Table 5 and the printed E2 disagree (docs/assumptions.md, O4)
+    assert _method(design, 2, "h2hinf")["gamma"] > 10 * TABLE_5[2]["h2hinf"]
+
+
+def test_the_old_phase2_e2_reading_still_reproduces_its_gamma(tmp_path):
+    """``design --phase2-e2 0.01`` gives the phase-2 mixed design of before issue 20."""
+    from uarm_control.cli.design import main
+
+    path = tmp_path / "d.json"
+    assert main(["--json", str(path), "--quiet", "--phases", "2", "--methods", "h2hinf", "--no-lmi",
+                 "--phase2-e2", "0.01"]) == 0
+    entry = json.loads(path.read_text())["phases"]["2"]["methods"]["h2hinf"]
+    np.testing.assert_array_equal(entry["details"]["E2"], [[0, 0], [0, 0], [0.01, 0], [0, 0.01]])
+    assert entry["details"]["gamma_opt_channel"] == pytest.approx(OLD_PHASE2_MIXED["gamma_opt_channel"], rel=1e-3)
+    assert entry["gamma"] == pytest.approx(OLD_PHASE2_MIXED["gamma"], rel=1e-3)

@@ -26,8 +26,9 @@ pytestmark = pytest.mark.xdist_group("synthesis_design_file")
 METHODS = ("h2", "hinf", "h2hinf", "mu")
 CASES = [(p, m) for p in (1, 2) for m in METHODS]
 #: Exported controllers whose sampled-data H2 norm is more than 5 % below the continuous one
-#: (docs/design.md): the high-gain mixed controllers and phase 2's μ (the direct-discrete route).
-OUTSIDE_CONTINUOUS_TOLERANCE = {(1, "h2hinf"), (2, "h2hinf"), (2, "mu")}
+#: (docs/design.md): the high-gain phase-1 mixed controller and phase 2's μ (the direct-discrete route).
+#: Phase 2's mixed controller left the set with the printed E2 = 10 (issue 20): |K(j1)| 313 -> 9.6.
+OUTSIDE_CONTINUOUS_TOLERANCE = {(1, "h2hinf"), (2, "mu")}
 #: Controllers exported by the direct-discrete route (designed on the discretized plant).
 DIRECT_DISCRETE = {(2, "mu")}
 

@@ -38,11 +38,22 @@ def phase1():
     return pb, n, gamma, bernstein_haddad(pb, gamma)
 
 
+#: Seed 000 after Table 4, phase 2, as printed: ``E2 = [0 0 10]ᵀ`` (typed from the paper).
+PRINTED_PHASE2_E2 = (0.0, 0.0, 10.0)
+
+
 def test_repaired_phase2_weights_are_consistent():
     E1, E2 = seed_mixed_weights(2)
     assert E1.shape == (4, 8) and E2.shape == (4, 2)
     assert np.allclose(E1.T @ E2, 0)
     assert np.linalg.eigvalsh(E2.T @ E2).min() > 0
+    # issue 20: the default magnitude is the printed one; only the shape is repaired (two inputs need
+    # two columns, R2 = E2ᵀE2 > 0 and E1ᵀE2 = 0 need the added row): E2ᵀE2 = 10² I₂
+    printed = max(PRINTED_PHASE2_E2)
+    np.testing.assert_array_equal(E2, [[0, 0], [0, 0], [printed, 0], [0, printed]])
+    np.testing.assert_array_equal(E2.T @ E2, printed ** 2 * np.eye(2))
+    # the reading used before (0.01, phase 1's magnitude) only when asked for
+    np.testing.assert_array_equal(seed_mixed_weights(2, 0.01)[1], [[0, 0], [0, 0], [0.01, 0], [0, 0.01]])
     E1p, E2p = seed_mixed_weights(1)
     np.testing.assert_array_equal(E1p, [[1, 0, 0, -1], [0, 0, 0, 0]])
     np.testing.assert_array_equal(E2p, [[0], [0.01]])

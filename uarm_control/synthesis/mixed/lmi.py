@@ -118,7 +118,8 @@ def lmi_mixed_h2hinf(pb: MixedProblem, gamma: float, *, solver: str = "CLARABEL"
     (``z∞ = E1x + βE2u``).  With ``dt`` the problem data are discrete-time and the discrete
     versions of the LMIs are used (``‖T‖₂²`` is then the discrete pulse-response energy).
     The controller is recovered from ``M Nᵀ = I − X Y`` with ``N = I``.  ``hinf_output``
-    ``(C∞, D∞)`` replaces ``(E1, β E2)`` for the H∞ channel.
+    ``(C∞, D∞)`` replaces ``(E1, β E2)`` for the H∞ channel, which enters the LMI scaled by ``1/γ``
+    (bounded-real LMI at level 1).
     """
     t0 = time.perf_counter()
     if dt is not None:
@@ -137,12 +138,15 @@ def lmi_mixed_h2hinf(pb: MixedProblem, gamma: float, *, solver: str = "CLARABEL"
     else:
         Ci, Di = np.asarray(hinf_output[0], float) @ np.diag(d), np.asarray(hinf_output[1],
                                                                              float)
+    # the bounded-real LMI at level 1 on z∞/γ, an exact equivalent: at γ ≈ 20 (phase 2 with the printed
+    # E2 = 10) the LMI at level γ returned "optimal" with cond(Y) ~ 4e12 and an unstable controller
+    Ci, Di = Ci / gamma, Di / gamma
     nu, ny, nz = p.B2.shape[1], p.C2.shape[0], p.E1.shape[0]
     V = dict(X=cp.Variable((n, n), symmetric=True), Y=cp.Variable((n, n), symmetric=True),
              Ah=cp.Variable((n, n)), Bh=cp.Variable((n, ny)), Ch=cp.Variable((nu, n)),
              W=cp.Variable((nz, nz), symmetric=True))
     prob = cp.Problem(cp.Minimize(cp.trace(V["W"])),
-                      _lmi_constraints(p, Ci, Di, V, gamma, eps, dt))
+                      _lmi_constraints(p, Ci, Di, V, 1.0, eps, dt))
     status = _solve(prob, solver)
     if status not in ("optimal", "optimal_inaccurate"):
         raise MixedSynthesisError(f"LMI mixed H2/Hinf infeasible or failed: {status}")

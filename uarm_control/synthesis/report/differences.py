@@ -46,22 +46,22 @@ def _mixed_phase1(e: dict) -> str:
             "channel optimum, so a margin is needed, as for the H∞ central controller.")
 
 
-def _mixed_phase2(e: dict, st: dict) -> str:
+def _mixed_phase2(e: dict, st: dict, e2: float | None) -> str:
     d2 = e["details"]
-    txt = (f"* **H2/H∞, phase 2.** γ = {e['continuous']['gamma']:.4f} "
+    used = "" if e2 is None else f" with the E2 entry e = {e2:g}"
+    txt = (f"* **H2/H∞, phase 2.** γ = {e['continuous']['gamma']:.4f}{used} "
            f"(channel optimum {d2['gamma_opt_channel']:.4f}); the seed reports "
            f"{SEED_TABLE5[2][H2HINF]}.")
     e2s = st.get("phase2_e2")
     if e2s:
         lo = min(r["gamma_opt_channel"] for r in e2s)
-        pr = [r for r in e2s if r["E2_entry"] == 10.0]
+        near = min(e2s, key=lambda r: abs(np.log(r["gamma_opt_channel"] / SEED_TABLE5[2][H2HINF])))
         txt += (f" Over the E2 magnitudes of the table the channel optimum never goes below "
                 f"{lo:.4f}, so {SEED_TABLE5[2][H2HINF]} is out of reach with the printed "
-                "E1")
-        if pr:
-            txt += (f"; with the printed E2 entry 10 it would be "
-                    f"{pr[0]['gamma_opt_channel']:.2f}")
-        txt += "."
+                f"E1; the magnitude nearest to it ({near['E2_entry']:g}, γ_opt "
+                f"{near['gamma_opt_channel']:.4f}) is not used: the design follows the printed "
+                "10 and a reading is never picked from a table the results are compared with "
+                "(docs/assumptions.md, O4).")
     return txt
 
 
@@ -96,7 +96,7 @@ def why_differ(data: dict) -> list[str]:
     if H2HINF in e1:
         out.append(_mixed_phase1(e1[H2HINF]))
     if H2HINF in e2:
-        out.append(_mixed_phase2(e2[H2HINF], st))
+        out.append(_mixed_phase2(e2[H2HINF], st, (data.get("options") or {}).get("phase2_e2")))
     for p, e in (("1", e1), ("2", e2)):
         if MU in e:
             out.append(_mu(p, e, st))
