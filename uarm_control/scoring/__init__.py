@@ -17,7 +17,7 @@ from pathlib import Path
 from .bagdata import BagError, RunData, load_run
 from .metrics import RunScore, rms_error_deg, score_run, total_torque
 from .paper import PAPER_VALUES, law_name, paper_value
-from .report import L2_UNIT_NOTE, format_tables, records, write_csv, write_json
+from .report import L2_UNIT_NOTE, PaperFit, fit_summary, format_tables, paper_fit, records, write_csv, write_json
 
 
 def score_bags(bags: Iterable[Path | str]) -> list[RunScore]:
@@ -31,6 +31,7 @@ def score_bags(bags: Iterable[Path | str]) -> list[RunScore]:
     return [score_run(load_run(bag)) for bag in bags]
 
 
-__all__ = ["BagError", "L2_UNIT_NOTE", "PAPER_VALUES", "RunData", "RunScore", "format_tables", "law_name",
+__all__ = ["BagError", "L2_UNIT_NOTE", "PAPER_VALUES", "PaperFit", "RunData", "RunScore", "fit_summary",
+           "format_tables", "law_name", "paper_fit",
            "load_run", "paper_value", "records", "rms_error_deg", "score_bags", "score_run", "total_torque",
            "write_csv", "write_json"]

@@ -92,8 +92,43 @@ def plot_run(run: RunData, path: Path | str, score: RunScore | None = None) -> P
     return path
 
 
+#: The comparison chart's panels: the record's metric, its axis label, the seed's column (0 E_τ, 1 L2).
+#: The seed prints one L2 number per cell; it is marked in both readings (docs/assumptions.md, S1).
+COMPARISON_PANELS = (("E_tau", "E_τ (N·m·s)", 0),
+                     ("L2_deg", "L2 = RMS ‖e‖ (°), eq. 28", 1),
+                     ("L2_sq_deg", "L2² = mean ‖e‖² (°²), the header's [°]²", 1))
+
+
+def _comparison_panel(axis: plt.Axes, groups: list, laws: list[str], metric: str, column: int,
+                      paper: bool) -> None:
+    """One panel of :func:`plot_comparison`: a bar per law and disturbance, the seed's value as a
+    black line over it."""
+    width = 0.8 / max(1, len(laws))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    paper_label: str | None = "seed 000"  # on the first scatter only
+    for i, law in enumerate(laws):
+        xs, ys, paper_xs, paper_ys = [], [], [], []
+        for g, (disturbance, rows) in enumerate(groups):
+            values = [getattr(s, metric) for s in rows if (s.controller or "") == law]
+            if not values:
+                continue
+            x = g - 0.4 + width * (i + 0.5)
+            xs.append(x)
+            ys.append(float(np.mean(values)))
+            published = paper_value(law or None, disturbance)
+            if paper and published is not None:
+                paper_xs.append(x)
+                paper_ys.append(published[column])
+        axis.bar(xs, ys, width=width * 0.9, color=colors[i % len(colors)], label=law_name(law or None))
+        if paper_xs:
+            axis.scatter(paper_xs, paper_ys, marker="_", s=300, color="black", linewidths=2.0, zorder=3,
+                         label=paper_label)
+            paper_label = None
+
+
 def plot_comparison(scores: Sequence[RunScore], path: Path | str, *, paper: bool = False) -> Path:
-    """Bars of E_τ and L2 per controller, grouped by disturbance (paper's values as markers).
+    """Bars of E_τ, L2 (°) and L2² (°²) per controller, grouped by disturbance; with ``paper`` the
+    seed's values as black lines (its one L2 number in both panels: both readings shown).
 
     Several bags of one (controller, disturbance) are averaged into one bar (count in the label).
     """
@@ -101,37 +136,16 @@ def plot_comparison(scores: Sequence[RunScore], path: Path | str, *, paper: bool
     groups = grouped(scores)
     laws = sorted({s.controller or "" for s in scores},
                   key=lambda law: (list(LAW_NAMES).index(law) if law in LAW_NAMES else len(LAW_NAMES), law))
-    figure, axes = plt.subplots(1, 2, figsize=(10.0, 4.2))
-    width = 0.8 / max(1, len(laws))
+    figure, axes = plt.subplots(1, len(COMPARISON_PANELS), figsize=(14.0, 4.4))
     labels = [SHORT_LABELS.get(d, d or "unlabelled") if d else "unlabelled" for d, _ in groups]
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    # the seed's L2 column is read as a mean square (docs/assumptions.md, S1): compared with L2²
-    for axis, metric, unit in ((axes[0], "E_tau", "E_τ (N·m·s)"), (axes[1], "L2_sq_deg", "L2² = mean ‖e‖² (°²)")):
-        paper_label: str | None = "seed 000"  # on the first scatter only
-        for i, law in enumerate(laws):
-            xs, ys, paper_xs, paper_ys = [], [], [], []
-            for g, (disturbance, rows) in enumerate(groups):
-                values = [getattr(s, metric) for s in rows if (s.controller or "") == law]
-                if not values:
-                    continue
-                x = g - 0.4 + width * (i + 0.5)
-                xs.append(x)
-                ys.append(float(np.mean(values)))
-                published = paper_value(law or None, disturbance)
-                if paper and published is not None:
-                    paper_xs.append(x)
-                    paper_ys.append(published[0 if metric == "E_tau" else 1])
-            axis.bar(xs, ys, width=width * 0.9, color=colors[i % len(colors)], label=law_name(law or None))
-            if paper_xs:
-                axis.scatter(paper_xs, paper_ys, marker="_", s=300, color="black", linewidths=2.0, zorder=3,
-                             label=paper_label)
-                paper_label = None
+    for axis, (metric, unit, column) in zip(axes, COMPARISON_PANELS):
+        _comparison_panel(axis, groups, laws, metric, column, paper)
         axis.set_xticks(range(len(groups)), labels, fontsize=8)
-        axis.set_ylabel(unit)
+        axis.set_ylabel(unit, fontsize=9)
         axis.grid(True, axis="y", alpha=0.3)
     axes[0].legend(fontsize=8)
     figure.suptitle("Performance indexes per controller and disturbance" +
-                    (" (black: seed 000, Tables 6–8)" if paper else ""), fontsize=10)
+                    (" (black: seed 000, Tables 6–8; its L2 in both readings)" if paper else ""), fontsize=10)
     figure.tight_layout()
     _save(figure, path)
     return path
