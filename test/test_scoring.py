@@ -280,3 +280,20 @@ def test_the_window_ends_at_the_reference_that_says_phase_3_whatever_the_phase_t
     entries += [("/uarm/controller/phase", 0, phase(1)), ("/uarm/controller/phase", 18 * H_NS, phase(3))]
     run = experiment_window(load_run(write_bag(tmp_path / "early_phase", entries)))
     assert run.stamps_ns[-1] == 20 * H_NS and run.run_finished and score_run(run).T_f == pytest.approx(0.020)
+
+
+def test_cli_readings_print_the_contract_scores_beside_the_other_readings(synthetic_bags, capsys):
+    """``score --readings`` (issue 20.3): its first E_τ and L2 columns are the contract's record, here
+    the closed form over the experiment window; the JSON record keeps its fields."""
+    assert score_main([str(synthetic_bags["sqlite3"]), "--readings"]) == 0
+    printed = capsys.readouterr().out
+    e_tau, l2_deg, _ = closed_form(N - M)
+    row = next(line for line in printed.splitlines() if line.startswith("| μ-synthesis | td1 |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert float(cells[2]) == pytest.approx(e_tau, abs=5e-4)
+    assert float(cells[7]) == pytest.approx(l2_deg, abs=5e-4)
+    assert float(cells[8]) == pytest.approx(l2_deg ** 2, abs=5e-4)
+    # 4 s into the 4.9-s window: the torque of samples 1..4000 only (the closed form's sum up to 4000)
+    h, x = H_NS * 1e-9, math.pi / N
+    sines = math.sin(4000 * x / 2) * math.sin(4001 * x / 2) / math.sin(x / 2)
+    assert float(cells[5]) == pytest.approx(h * (A * sines + C * h * h * 4000 * 4001 * 8001 / 6), abs=5e-4)

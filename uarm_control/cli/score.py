@@ -36,6 +36,10 @@ def build_parser() -> argparse.ArgumentParser:
                                                         "disturbance, E_tau, L2_deg, L2_sq_deg, T_f, complete")
     parser.add_argument("--csv", metavar="PATH", help="write the same records as CSV")
     parser.add_argument("--plot", metavar="DIR", help="write per-run figures and comparison.png to DIR")
+    parser.add_argument("--readings", action="store_true",
+                        help="also print every reading of eq. 28 the seed leaves open: E_τ as Σ|τ_j| and ‖τ‖₂, "
+                             "without the disturbance (the commands), to the end of T2 (4 s), of the 10-ms "
+                             "mean torque; L2 in ° and °² over both windows (docs/assumptions.md, S11)")
     return parser
 
 
@@ -64,6 +68,10 @@ def main(argv: list[str] | None = None) -> int:
         for warning in run_warnings(run, score):
             print(f"score: warning: {warning}", file=sys.stderr)
     print(format_tables(scores, paper=args.paper), end="")
+    if args.readings:
+        from ..scoring.readings import format_readings, readings_of
+
+        print("\nReadings of eq. (28)\n\n" + format_readings([readings_of(run) for run in runs]), end="")
     if args.json:
         write_json(args.json, scores)
     if args.csv:
