@@ -75,3 +75,14 @@ def test_zero_runs_and_one_sample_do_not_crash(tmp_path):
     assert "too few samples" in text
     for link in linked_files(one):
         assert (one.parent / link).read_bytes()[:8] == PNG_SIGNATURE
+
+
+def test_the_seeds_l2_stands_beside_both_readings(tmp_path):
+    """issue 20.3: the seed prints one L2 per cell (Table 6, H2: 4.9); the summary shows it beside L2² (°²)
+    and beside L2 (°), the two readings of it."""
+    text = write_report(campaign(), tmp_path / "out", header={}).read_text(encoding="utf-8")
+    for title in ("### L2² (°²)", "### L2 (°)"):
+        section = text.split(title)[1].split("###")[0]
+        assert "seed 000" in section.splitlines()[2]
+        row = next(line for line in section.splitlines() if line.startswith("| h2 | none |"))
+        assert row.rstrip(" |").endswith("4.9"), row

@@ -53,8 +53,9 @@ TOP_FEATURES = 5
 
 _UNITS = {"E_tau": "N·m·s", "L2_sq_deg": "°²", "L2_deg": "°"}
 _TITLES = {"E_tau": "E_τ", "L2_sq_deg": "L2²", "L2_deg": "L2"}
-#: Column of :data:`uarm_control.seed000.TABLES_6_8` holding each metric (the seed's L2 is L2², S1).
-_SEED_COLUMN = {"E_tau": 0, "L2_sq_deg": 1}
+#: Column of :data:`uarm_control.seed000.TABLES_6_8` holding each metric: the seed's one L2 number is shown
+#: beside both readings, the mean square L2² and the RMS L2 (docs/assumptions.md, S1).
+_SEED_COLUMN = {"E_tau": 0, "L2_sq_deg": 1, "L2_deg": 1}
 #: A panel's y axis is logarithmic when its largest score exceeds its smallest by this factor.
 _LOG_SPREAD = 10.0
 _DPI = 110
@@ -221,8 +222,8 @@ def _summary_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
             body.append(cells)
         lines += ["", f"### {_TITLES[metric]} ({_UNITS[metric]})", "", *_table(head, body)]
     lines += ["", "Over the scored (not faulted) runs; sd with ddof = 1 (– : too few samples, fewer than 2), "
-              "percentiles by linear interpolation. The seed's L2 is read as the mean square L2² "
-              "(docs/assumptions.md, S1)."]
+              "percentiles by linear interpolation. The seed's one L2 number is shown beside both readings, "
+              "L2² (°², its tables' header) and L2 (°, eq. 28's RMS) (docs/assumptions.md, S1)."]
     return lines
 
 
