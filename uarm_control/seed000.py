@@ -55,7 +55,7 @@ E1_PHASE2_SHAPE = (4, 8)
 PHASE2_E2_PRINTED: float = 10.0
 #: The reading used before issue 20: "10" as a damaged ``10⁻²`` (phase 1's value), chosen because it
 #: brings Table 5's phase-2 γ near 0.999, i.e. read from a table we compare with. Not the default;
-#: kept for ``design --phase2-e2 0.01`` and the measured comparison in docs/assumptions.md (O-list).
+#: kept for ``design --phase2-e2 0.01`` and the measured comparison in docs/assumptions.md (O4).
 PHASE2_E2_PHASE1_ANALOGY: float = 0.01
 
 # -- disturbances, eqs. 26–27 (printed d_1, d_2 read as the onset times t_d1, t_d2: assumptions C9) --
