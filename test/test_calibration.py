@@ -137,8 +137,20 @@ def test_a_small_calibrate_tables_run_fits_tables_6_7_and_holds_table_8_out(tmp_
     out, report_path = tmp_path / "new" / "rig.yaml", tmp_path / "new" / "report.json"
     assert calibrate(["--tables", "seed000", "--fit", "friction_coulomb", "--output", str(out),
                       "--json", str(report_path), "--design-file", str(design_file), "--max-evaluations", "2",
-                      "--refine-evaluations", "0", "--workers", "2", "--no-progress", "--time-limit", "3600"]) == 0
+                      "--refine-evaluations", "0", "--workers", "2", "--no-progress", "--time-limit", "3600",
+                      "--slice-points", "2", "--profile-points", "0"]) == 0
     report = json.loads(report_path.read_text())
+    # the seed's text as targets: every run of the study, its final errors against the per-joint tolerance
+    assert {(r["law"], r["disturbance"]) for r in report["setpoints"]} == {
+        (law, d) for law in ("ct", "h2", "hinf", "h2hinf", "mu") for d in ("none", "td1", "td2")}
+    for r in report["setpoints"]:
+        assert r["tolerance_deg"] == [0.5, 1.0, 0.5]
+        assert r["within"] == all(abs(e) <= t for e, t in zip(r["final_error_deg"], r["tolerance_deg"]))
+    identifiability = report["identifiability"]
+    assert identifiability["fitted_rig"]["parameters"] == ["friction_coulomb[0,1,2]"]
+    assert len(identifiability["fitted_rig"]["singular_values"]) == 1 and len(identifiability["slices"]) == 1
+    assert report["converged"] is False and report["stopped_by"] == "evaluation budget"  # no refinement asked
+    assert report["bounds"]["friction_coulomb[0,1,2]"]["reason"]
     metric_index = {"E_tau": 0, "L2": 1}
     fitted_keys = {(c["law"], c["disturbance"], c["metric"]) for c in report["cells"]}
     held_keys = {(c["law"], c["disturbance"], c["metric"]) for c in report["held_out"]}
