@@ -66,6 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--refine-evaluations", type=int, default=FitOptions.refine_evaluations,
                    help="compass-search evaluations after differential evolution (0: none)")
     p.add_argument("--seed", type=int, default=0, help="the optimizer's seed")
+    p.add_argument("--local", action="store_true",
+                   help="no differential evolution: the compass search alone from --rig (to refine an earlier fit)")
     p.add_argument("--no-hold", action="store_true",
                    help="fit every --fit parameter even where the targets do not identify it (report only)")
     p.add_argument("--profile-points", type=int, default=AnalysisOptions.profile_points,
@@ -129,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         fit = parse_fit(args.fit, base, _bounds(args.bounds))
         options = FitOptions(workers=args.workers, max_evaluations=args.max_evaluations,
                              time_limit_s=args.time_limit, seed=args.seed,
-                             refine_evaluations=args.refine_evaluations)
+                             refine_evaluations=args.refine_evaluations, global_search=not args.local)
         check_writable(args.output)
         if args.json:
             check_writable(args.json)
