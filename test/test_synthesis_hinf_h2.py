@@ -149,3 +149,29 @@ def test_h2_controller_is_optimal_and_d11_treatment(phase):
             assert h2_norm(clp) >= J * (1 - 1e-9)
             checked += 1
     assert checked == 5  # perturbations of 0.1 % keep the loop stable: every one is compared
+
+
+def _blocked_signals() -> set:
+    import signal
+    return set(signal.pthread_sigmask(signal.SIG_BLOCK, []))
+
+
+def test_ctrl_c_cannot_fall_into_the_fork_of_a_bounded_call(monkeypatch):
+    """A SIGINT arriving during the worker's fork raised its KeyboardInterrupt in an at-fork callback,
+    where Python ignores it (``design`` then ran on, exit 0: 1 in 30 interrupts). So SIGINT is blocked
+    exactly across the fork, unblocked after it in the parent and in the worker."""
+    import multiprocessing.context
+    import signal
+
+    from uarm_control.synthesis.bounded import call_with_timeout
+    seen = []
+    start = multiprocessing.context.ForkProcess.start
+
+    def watched(self):
+        seen.append(signal.SIGINT in _blocked_signals())
+        return start(self)
+
+    monkeypatch.setattr(multiprocessing.context.ForkProcess, "start", watched)
+    assert signal.SIGINT not in _blocked_signals()
+    in_worker = call_with_timeout(_blocked_signals, timeout=30.0)
+    assert seen == [True] and signal.SIGINT not in in_worker and signal.SIGINT not in _blocked_signals()

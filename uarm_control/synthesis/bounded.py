@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
 import traceback
 from collections.abc import Callable
 from typing import Any
@@ -30,6 +31,7 @@ class WorkerError(UarmError, RuntimeError):
 
 
 def _worker(conn, fn, args, kwargs):
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked across the fork (see below)
     try:
         conn.send(("ok", fn(*args, **kwargs)))
     except BaseException as exc:  # noqa: BLE001 - forwarded to the parent
@@ -68,7 +70,14 @@ def call_with_timeout(fn: Callable[..., Any], *args, timeout: float = 30.0,
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_worker, args=(child, fn, args, kwargs), daemon=True)
-    proc.start()
+    # Ctrl-C is blocked across the fork: arriving there, its KeyboardInterrupt would be raised in an
+    # at-fork callback (logging's lock release), where Python ignores exceptions, and the tool would
+    # go on as if never interrupted (seen: 1 in 30 interrupts). Unblocked, it is raised right here.
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        proc.start()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
     pid = proc.pid
     assert pid is not None      # set by start()
     child.close()
