@@ -396,7 +396,10 @@ def _logs(folder: Path) -> str:
 
 def test_killing_the_plant_faults_the_controller_and_killing_the_controller_trips_the_watchdog(tmp_path, domain_id,
                                                                                                ros_context):
-    """kill -9 mid-run (realtime, separate processes)."""
+    """kill -9 mid-run (realtime, separate processes). The plant's watchdog is 1 s, not 50 ms: on a
+    machine this test shares (seen: the suite beside a calibration), a realtime controller can be
+    late by 50 ms while alive, the watchdog then rightly brakes, and the run faults before it is
+    under way; what is tested is a dead peer, found within 3 s."""
     harness = Harness(ros_context)
     phases: list[int] = []
     watch = harness.add(Node("watch", context=ros_context))
@@ -406,7 +409,7 @@ def test_killing_the_plant_faults_the_controller_and_killing_the_controller_trip
             phases.clear()
             with NodeProcesses(domain_id, logs=tmp_path / victim) as nodes:
                 plant = nodes.start("plant_sim", "--params-file", str(ROOT / "config" / "plant.yaml"),
-                                    "-p", "mode:=realtime")
+                                    "-p", "mode:=realtime", "-p", "watchdog_timeout:=1.0")
                 controller = nodes.start("controller", "-p", "state_timeout:=0.5")
                 # the phase topic is latched with depth 1: a late discovery sees only the current phase
                 assert harness.spin_until(lambda: bool({1, 2} & set(phases)), 60), (
@@ -636,9 +639,16 @@ def test_a_user_error_is_one_line_before_any_work(tmp_path, argv, words):
 
 
 def test_ctrl_c_stops_design_with_one_line_exit_130_and_no_file(tmp_path):
+    """As from a terminal: a suite started in the background (``nohup … &``) ignores SIGINT, and a
+    child would inherit that (Python then installs no handler and the tool rightly runs on), so
+    the design starts with SIGINT handled, as an interactive shell starts it."""
     out = tmp_path / "design.json"
-    process = subprocess.Popen([_script("design"), "--json", str(out), "--no-lmi"], stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)  # handled here: default in the child
+    try:
+        process = subprocess.Popen([_script("design"), "--json", str(out), "--no-lmi"], stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True)
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     first = process.stdout.readline()  # a progress line: the design is under way
     assert first, process.stderr.read()
     process.send_signal(signal.SIGINT)
