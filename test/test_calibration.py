@@ -81,7 +81,8 @@ def test_calibrate_bags_recovers_hidden_friction_delay_and_noise(hidden_bags, tm
     out, report_path = tmp_path / "rig.yaml", tmp_path / "report.json"
     assert calibrate(["--bags", *hidden_bags, "--fit", "friction_coulomb,command_delay,encoder_noise",
                       "--output", str(out), "--json", str(report_path), "--max-evaluations", "60",
-                      "--refine-evaluations", "40", "--no-progress", "--workers", "2"]) == 0
+                      "--refine-evaluations", "40", "--no-progress", "--workers", "2",
+                      "--slice-points", "3", "--profile-points", "0"]) == 0
     fitted = yaml.safe_load(out.read_text())["uarm_plant"]["ros__parameters"]
     report = json.loads(report_path.read_text())
     assert fitted["friction_coulomb"][0] == pytest.approx(HIDDEN["friction_coulomb"][0], rel=0.10), report
