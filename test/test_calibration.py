@@ -82,7 +82,8 @@ def test_calibrate_bags_recovers_hidden_friction_delay_and_noise(hidden_bags, tm
     assert calibrate(["--bags", *hidden_bags, "--fit", "friction_coulomb,command_delay,encoder_noise",
                       "--output", str(out), "--json", str(report_path), "--max-evaluations", "60",
                       "--refine-evaluations", "40", "--no-progress", "--workers", "2",
-                      "--slice-points", "3", "--profile-points", "0"]) == 0
+                      "--slice-points", "3", "--profile-points", "0",
+                      "--time-limit", "1e9"]) == 0  # the budget decides, not the machine's speed
     fitted = yaml.safe_load(out.read_text())["uarm_plant"]["ros__parameters"]
     report = json.loads(report_path.read_text())
     assert fitted["friction_coulomb"][0] == pytest.approx(HIDDEN["friction_coulomb"][0], rel=0.10), report
@@ -138,7 +139,7 @@ def test_a_small_calibrate_tables_run_fits_tables_6_7_and_holds_table_8_out(tmp_
     out, report_path = tmp_path / "new" / "rig.yaml", tmp_path / "new" / "report.json"
     assert calibrate(["--tables", "seed000", "--fit", "friction_coulomb", "--output", str(out),
                       "--json", str(report_path), "--design-file", str(design_file), "--max-evaluations", "2",
-                      "--refine-evaluations", "0", "--workers", "2", "--no-progress", "--time-limit", "3600",
+                      "--refine-evaluations", "0", "--workers", "2", "--no-progress", "--time-limit", "1e9",
                       "--slice-points", "2", "--profile-points", "0"]) == 0
     report = json.loads(report_path.read_text())
     # the seed's text as targets: every run of the study, its final errors against the per-joint tolerance
@@ -272,8 +273,10 @@ def test_calibrating_to_tables_of_a_hidden_rig_recovers_what_they_identify_and_h
     base = {**BASE, "friction_static": [0.0] * 3}
     fit = parse_fit("friction_coulomb,friction_stribeck_velocity", base)
     objective = TableObjective(base, fit, cases, targets)
-    calibration = calibrate_rig(objective, base, FitOptions(workers=2, max_evaluations=8, refine_evaluations=30),
-                                AnalysisOptions(slice_points=3, profile_points=0), progress=False)
+    options = FitOptions(workers=2, max_evaluations=8, refine_evaluations=30,
+                         time_limit_s=math.inf)  # the budget decides, not the machine's speed
+    calibration = calibrate_rig(objective, base, options, AnalysisOptions(slice_points=3, profile_points=0),
+                                progress=False)
     assert [p.label for p in calibration.fitted] == ["friction_coulomb[0,1,2]"]
     assert "do not see" in calibration.held["friction_stribeck_velocity"]
     assert calibration.result.plant["friction_coulomb"] == pytest.approx([0.02] * 3, rel=0.02)
