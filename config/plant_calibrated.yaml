@@ -1,12 +1,18 @@
-# The calibrated rig: config/plant.yaml with disturbance_input: motor (docs/assumptions.md, R19),
-# its friction, encoder, noise and payload fitted to seed 000's Tables 6-7 (L2 read as deg^2, C6).
-# Reproduce: calibrate --tables seed000 --rig BASE.yaml --fit "friction_coulomb[0,2],friction_coulomb[1],
-#   friction_static[0,2],encoder_noise,encoder_resolution,payload_mass" --max-evaluations 216 --refine-evaluations 48
-#   --output config/plant_calibrated.yaml  (BASE.yaml = config/plant.yaml with disturbance_input: motor)
-# Results on it: docs/results.md, *The calibrated rig*.
-# uarm_plant fitted by calibrate (tables seed000, loss 0.5031 from 5.384, 265 evaluations, 1374 s):
-# friction_coulomb[0,2] = 0.0445428, friction_coulomb[1] = 0.000208154, friction_static[0,2] = 0.00107563, encoder_noise = 3.85862e-06, encoder_resolution = 0.00273165, payload_mass = 0.5
-# Use: plant_sim --ros-args --params-file calibrated.yaml
+# The calibrated rig (issue 20): config/plant.yaml with disturbance_input: motor (docs/assumptions.md, R19),
+# identified with physical structure from seed 000's Tables 6-7 (L2 read as deg^2, S1) and its text
+# (every run ends at its set-points): one Coulomb level, break-away ratio, Stribeck velocity and viscous
+# term for the three identical joint modules, encoder quantum and noise, payload <= 0.1 kg (C2-C2e).
+# All seven parameters identified (sensitivity singular values 2.78 ... 0.094, collinearity index 3.12).
+# Reproduce (BASE.yaml = config/plant.yaml with disturbance_input: motor; D = design --json D, printed E2):
+#   calibrate --tables seed000 --rig BASE.yaml --design-file D --max-evaluations 56 --refine-evaluations 100
+#     --slice-points 3 --profile-points 3 --profile-rounds 1 --workers 2 --output pass1.yaml
+#   calibrate --tables seed000 --rig pass1.yaml --design-file D --local --refine-evaluations 420
+#     --slice-points 3 --profile-points 0 --workers 2 --output config/plant_calibrated.yaml
+# Reports: docs/results/calibration_physical_pass1.*, docs/results/calibration_physical_local.*;
+# results on it: docs/results.md, *The calibrated rig*.
+# uarm_plant fitted by calibrate (tables seed000, loss 0.3496 from 0.3777, 141 evaluations, 1278 s):
+# friction_coulomb[0,1,2] = 0.00435127, friction_breakaway_ratio[0,1,2] = 1.55494, friction_stribeck_velocity = 0.00973374, friction_viscous[0,1,2] = 0.000229312, encoder_resolution = 0.000382634, encoder_noise = 0.00039978, payload_mass = 0.0594276
+# Use: plant_sim --ros-args --params-file plant_calibrated.yaml
 uarm_plant:
   ros__parameters:
     model: uarm2
@@ -19,18 +25,20 @@ uarm_plant:
     ideal: false
     substeps: 2
     gravity: 0.0
-    payload_mass: 0.5
-    friction_viscous: [0.001, 0.001, 0.001]
-    friction_coulomb: [0.0445428161170262, 0.00020815364425182928, 0.0445428161170262]
-    friction_static: [0.0010756262866782502, 0.0, 0.0010756262866782502]
-    friction_stribeck_velocity: 0.02
+    payload_mass: 0.05942759007280978
+    link_mass_scale: [1.0, 1.0, 1.0]
+    link_inertia_scale: [1.0, 1.0, 1.0]
+    friction_viscous: [0.0002293115426070498, 0.0002293115426070498, 0.0002293115426070498]
+    friction_coulomb: [0.00435126854880079, 0.00435126854880079, 0.00435126854880079]
+    friction_static: [0.006765951732573768, 0.006765951732573768, 0.006765951732573768]
+    friction_stribeck_velocity: 0.009733736448808015
     torque_limit: [2.0, 2.0, 2.0]
     amplifier_deadzone: [0.0, 0.0, 0.0]
     command_delay: 0
     actuator_time_constant: 0.0
     disturbance_input: motor
-    encoder_resolution: 0.0027316545471812934
-    encoder_noise: 3.858615979926441e-06
+    encoder_resolution: 0.00038263398576965287
+    encoder_noise: 0.0003997797517556852
     noise_seed: 0
     velocity_cutoff_hz: 100.0
     brake_engage_delay: 0.015
@@ -42,4 +50,6 @@ uarm_plant:
     republish_period: 0.1
     service_timeout: 5.0
     gil_switch_interval: 0.0001
+    kernel: auto
     wait_for_disturbance: true
+    strict_lockstep: false
