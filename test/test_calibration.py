@@ -103,6 +103,57 @@ def test_calibrate_bags_recovers_hidden_friction_delay_and_noise(hidden_bags, tm
     assert np.all(np.isfinite(run.position))
 
 
+def test_calibrate_reports_and_writes_a_held_parameter(hidden_bags, tmp_path, capsys):
+    """The Stribeck velocity does nothing where the break-away level equals the Coulomb level (the
+    hidden rig's): held, printed as held and written at its start value (a held parameter once
+    made calibrate fail after its fit, before writing anything)."""
+    out, report_path = tmp_path / "rig.yaml", tmp_path / "report.json"
+    assert calibrate(["--bags", hidden_bags[1], "--fit", "friction_coulomb,friction_stribeck_velocity",
+                      "--output", str(out), "--json", str(report_path), "--max-evaluations", "8",
+                      "--refine-evaluations", "8", "--no-progress", "--workers", "2", "--slice-points", "2",
+                      "--profile-points", "0", "--time-limit", "1e9"]) == 0
+    printed = capsys.readouterr().out
+    report = json.loads(report_path.read_text())
+    assert list(report["identifiability"]["held"]) == ["friction_stribeck_velocity"]
+    start = BASE["friction_stribeck_velocity"]
+    assert f"friction_stribeck_velocity = {start:.6g} (held)" in printed
+    assert report["parameters"]["friction_stribeck_velocity"]["held"] == start
+    fitted = yaml.safe_load(out.read_text())["uarm_plant"]["ros__parameters"]
+    assert fitted["friction_stribeck_velocity"] == start
+
+
+#: A rig whose joint modules differ (a worn joint 2, a stiffer joint 3; low enough that every joint
+#: moves), noise-free: ``--fit friction_coulomb[j]`` recovers each (issue 20).
+HIDDEN_PER_JOINT = {"friction_coulomb": [0.012, 0.006, 0.018]}
+#: How well one bag can tell a joint's level: the loss is 0 at the hidden rig but rugged around it
+#: (stick–slip: along joint 1's level, steps of 0.5 % move it between 2e-4 and 7e-3, what a 20 %
+#: offset costs; measured, docs/rig.md *Identifying per-joint friction*), so a local search ends
+#: within that bowl, not at its bottom: 30 %, and the joints' order must come out right.
+PER_JOINT_RTOL = 0.30
+
+
+def test_calibrate_bags_recovers_each_joints_own_friction(tmp_path, domain_id):
+    params = experiment_parameters("ct", "td1")
+    params = ExperimentParameters({**params.plant, **HIDDEN_PER_JOINT}, params.controller, params.disturbance)
+    bag = tmp_path / "ct_td1"
+    run_experiment(RunSpec(params), domain_id=domain_id, quiet=True,
+                   extra_nodes=[recorder_factory(bag, controller="ct", disturbance="td1")])
+    out, report_path = tmp_path / "rig.yaml", tmp_path / "report.json"
+    labels = [f"friction_coulomb[{j}]" for j in range(3)]
+    assert calibrate(["--bags", str(bag), "--fit", ",".join(labels), "--output", str(out),
+                      "--json", str(report_path), "--max-evaluations", "45", "--refine-evaluations", "120",
+                      "--no-progress", "--workers", "2", "--slice-points", "3", "--profile-points", "0",
+                      "--time-limit", "1e9"]) == 0
+    fitted = yaml.safe_load(out.read_text())["uarm_plant"]["ros__parameters"]["friction_coulomb"]
+    report = json.loads(report_path.read_text())
+    np.testing.assert_allclose(fitted, HIDDEN_PER_JOINT["friction_coulomb"], rtol=PER_JOINT_RTOL, err_msg=str(report))
+    assert fitted[1] < fitted[0] < fitted[2]  # the worn module and the stiff one told apart
+    assert set(report["parameters"]) == set(labels)
+    identifiability = report["identifiability"]
+    assert identifiability["held"] == {} and sorted(identifiability["fitted"]) == labels
+    assert len(identifiability["fitted_rig"]["singular_values"]) == 3
+
+
 def test_bad_calibrate_input_is_one_clear_line(tmp_path, capsys):
     assert calibrate(["--bags", str(tmp_path), "--fit", "friction_coulomb", "--output", str(tmp_path / "r.yaml")]) == 2
     assert "calibrate:" in capsys.readouterr().err and not (tmp_path / "r.yaml").exists()

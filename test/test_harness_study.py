@@ -38,6 +38,13 @@ def test_reduced_study_records_scores_and_reports(tmp_path, design_file, capsys)
     l2 = float(np.degrees(np.sqrt((error[1:] ** 2).sum() * 1e-3 / 5.0)))
     assert record["E_tau"] == pytest.approx(e_tau, rel=1e-9)
     assert record["L2_deg"] == pytest.approx(l2, rel=1e-9)
+    # the seed's text as a check: the final error is target − last measured position of the same run
+    final_error = [30.0, 20.0, 10.0] - np.degrees(bare.position[-1])
+    np.testing.assert_allclose(results["runs"][0]["final_error_deg"], final_error, atol=1e-4)  # rounded
+    at = bool(np.all(np.abs(final_error) <= [0.5, 1.0, 0.5]))
+    row = f"| hinf/td1 | {' / '.join(f'{e:+.2f}' for e in final_error)} | {'yes' if at else 'no'} |"
+    assert row in printed and row in (out / "report.md").read_text()
+    assert f"{int(at)} of 1 runs at their set-points." in printed
     # the bag scores the same through the public scoring API
     assert score_run(load_run(out / "bags" / "hinf_td1")).record()["E_tau"] == pytest.approx(e_tau, rel=1e-9)
 

@@ -118,3 +118,86 @@ def test_the_old_phase2_e2_reading_still_reproduces_its_gamma(tmp_path):
     np.testing.assert_array_equal(entry["details"]["E2"], [[0, 0], [0, 0], [0.01, 0], [0, 0.01]])
     assert entry["details"]["gamma_opt_channel"] == pytest.approx(OLD_PHASE2_MIXED["gamma_opt_channel"], rel=1e-3)
     assert entry["gamma"] == pytest.approx(OLD_PHASE2_MIXED["gamma"], rel=1e-3)
+
+
+# -- Tables 6-8 on the shipped calibrated rig (issue 25.2, after issue 20) ----------------------------------
+#: Seed 000, Tables 6-8, as printed: (E_tau N·m·s, L2) per law and disturbance.
+TABLES_6_8 = {("h2", "none"): (1.78, 4.9), ("hinf", "none"): (1.09, 3.6), ("h2hinf", "none"): (1.41, 3.1),
+              ("mu", "none"): (1.31, 3.8), ("h2", "td1"): (2.54, 12.6), ("hinf", "td1"): (1.13, 6.8),
+              ("h2hinf", "td1"): (1.70, 6.1), ("mu", "td1"): (1.20, 4.6), ("h2", "td2"): (2.76, 14.9),
+              ("hinf", "td2"): (1.34, 7.7), ("h2hinf", "td2"): (1.80, 7.2), ("mu", "td2"): (1.36, 6.7)}
+#: The band issue 20 reached on its identified rig (a local optimum of a rugged loss, docs/results.md,
+#: *The calibrated rig*): mean |ln(ours/seed)| over the 24 cells 0.80 with L2 read as °², 0.92 as °.
+#: The bound is that band plus 5 %: a change of the rig file, the laws or the scoring that moves the
+#: cells away from the seed fails here; the target of ≤ 0.34 is not reached (a finding, not a test).
+CELL_BAND = {"deg2": 0.80 * 1.05, "deg": 0.92 * 1.05}
+
+
+@pytest.fixture(scope="module")
+def calibrated_runs(design_file) -> dict:
+    """The study's 15 runs on the shipped calibrated rig, ROS-free (bit-identical to the nodes:
+    test_experiment.py), with the (E_tau, L2 deg) of each and its final error."""
+    from uarm_control.calibration.objective import run_indexes
+    from uarm_control.calibration.targets import setpoint_cases
+    from uarm_control.harness.config import rig_plant_parameters
+
+    plant = rig_plant_parameters("calibrated")
+    out = {}
+    for case in setpoint_cases(str(design_file)):
+        run = case.run(plant)
+        out[case.law, case.disturbance] = (*run_indexes(run), list(run.final_error_deg))
+    return out
+
+
+def test_the_shipped_calibrated_rig_is_physical():
+    """issue 20's physical constraints on ``config/plant_calibrated.yaml``: one friction for the
+    three identical joint modules (within ×3 allowed; it is shared), a break-away at or above the
+    Coulomb level, a payload of at most 0.1 kg (the seed names none)."""
+    from uarm_control.harness.config import rig_plant_parameters
+
+    plant = rig_plant_parameters("calibrated")
+    coulomb, static = np.asarray(plant["friction_coulomb"]), np.asarray(plant["friction_static"])
+    assert coulomb.max() <= 3 * coulomb.min() and coulomb.min() > 0
+    assert np.all(static >= coulomb)
+    assert 0.0 <= plant["payload_mass"] <= 0.1
+    assert plant["disturbance_input"] == "motor"
+
+
+@pytest.mark.parametrize("reading", ("deg2", "deg"))
+def test_tables_6_8_on_the_calibrated_rig_within_the_band_reached(calibrated_runs, reading):
+    logs = []
+    for key, (seed_e, seed_l2) in TABLES_6_8.items():
+        e_tau, l2, _ = calibrated_runs[key]
+        ours_l2 = l2 * l2 if reading == "deg2" else l2
+        logs += [abs(np.log(e_tau / seed_e)), abs(np.log(ours_l2 / seed_l2))]
+    assert len(logs) == 24 and np.mean(logs) <= CELL_BAND[reading]
+
+
+@pytest.mark.parametrize("disturbance", ("td1", "td2"))
+def test_the_seed_orderings_that_hold_on_the_calibrated_rig(calibrated_runs, disturbance):
+    """Seed 000 under disturbance: H2 has the largest position error of the four (Tables 7-8: 12.6,
+    14.9 against at most 7.7) and μ < H∞ < H2. Both hold on the calibrated rig by 9-60 %; a law whose
+    robust term did nothing would tie them. (μ below H2/H∞, and H∞ spending the least torque, do not
+    hold: docs/results.md.)"""
+    l2 = {law: calibrated_runs[law, disturbance][1] for law in ("h2", "hinf", "h2hinf", "mu")}
+    assert max(l2, key=l2.get) == "h2"
+    assert l2["mu"] < l2["hinf"] < l2["h2"]
+    # every robust law tracks better than computed torque alone under the disturbance
+    assert all(v < calibrated_runs["ct", disturbance][1] for v in l2.values())
+
+
+def test_the_mixed_law_reaches_its_set_points_on_the_calibrated_rig(calibrated_runs):
+    """The seed's text (every run ends at its set-points) holds on the calibrated rig for H2/H∞ in
+    all three disturbances; the other laws miss on joint 3 (0.54-0.84°) or, under τd2, on the braked
+    joint 2 (1.6-2.3°) — docs/results.md."""
+    from uarm_control.seed000 import at_setpoints
+
+    assert all(at_setpoints(calibrated_runs["h2hinf", d][2]) for d in ("none", "td1", "td2"))
+
+
+def test_at_setpoints_reads_the_seed_tolerances():
+    from uarm_control.seed000 import at_setpoints
+
+    assert at_setpoints([0.5, -1.0, -0.5]) and at_setpoints([0.0, 0.0, 0.0])
+    assert not at_setpoints([0.51, 0.0, 0.0]) and not at_setpoints([0.0, 1.01, 0.0])
+    assert not at_setpoints([0.0, 0.0, -0.51]) and not at_setpoints([float("nan"), 0, 0]) and not at_setpoints([0, 0])

@@ -12,6 +12,7 @@ from the rest of the package.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 # -- Table 1: the UArm II -----------------------------------------------------------------------------
@@ -70,6 +71,15 @@ TARGETS_DEG: tuple[float, float, float] = (30.0, 20.0, 10.0)
 #: within 0.5° of its target on the controlled joints 1 and 3, and within 1.0° on joint 2, which
 #: is braked where phase 1 left it (docs/assumptions.md, C14).
 SETPOINT_TOLERANCE_DEG: tuple[float, float, float] = (0.5, 1.0, 0.5)
+
+
+def at_setpoints(final_error_deg: Sequence[float]) -> bool:
+    """Whether a run that ended ``final_error_deg`` (target − position, degrees, per joint) off
+    its targets is at its set-points in the seed's sense (:data:`SETPOINT_TOLERANCE_DEG`)."""
+    return len(final_error_deg) == len(SETPOINT_TOLERANCE_DEG) and all(
+        abs(e) <= t for e, t in zip(final_error_deg, SETPOINT_TOLERANCE_DEG))
+
+
 #: ``T1 = [0.5] s``: joint 2's trajectory in phase 1.
 PHASE1_DURATION: float = 0.5
 #: ``T2 = [2.0 4.0] s``: the switch to phase 2 starts at 2.0 s, its trajectories end at 4.0 s.

@@ -7,9 +7,10 @@ Two kinds of target:
   both indexes (scale-free, so a factor 2 too high weighs as a factor 2 too low);
 - **recorded runs** (:class:`BagObjective`): each bag's law, disturbance and design rerun on the
   candidate; the loss adds per bag the relative RMS misfit of the joint positions and of the
-  efforts over time (both through a 25-ms moving average), and ``ln(σ_ours / σ_bag)²`` of the
-  encoder-noise statistic (the robust RMS of the positions' second differences per joint: a noise
-  realization cannot be matched sample by sample, its level can).
+  efforts over time (each joint's residual apart, on the bag's one scale; both through a 25-ms
+  moving average), and ``ln(σ_ours / σ_bag)²`` of the encoder-noise statistic (the robust RMS
+  of the positions' second differences per joint: a noise realization cannot be matched sample
+  by sample, its level can).
 
 A candidate whose run fails (a parameter that makes no rig, an emergency stop) gets
 :data:`FAILED_LOSS`. Objectives are picklable callables of the optimizer's coordinates.
@@ -216,7 +217,12 @@ class BagObjective:
     targets: list[BagTarget]
 
     def terms(self, plant: Mapping[str, Any]) -> list[dict[str, Any]]:
-        """Per bag ``{bag, position, effort, noise}``: the three parts of its loss."""
+        """Per bag ``{bag, position, effort, noise}``: the three parts of its loss. ``position`` and
+        ``effort`` are the root mean square over the joints of each joint's misfit
+        (``position_per_joint``, ``effort_per_joint``), all on the bag's one scale (the recorded
+        motion's, the recorded efforts' RMS over every joint: a joint that barely moves is not
+        blown up). The loss is the pooled misfit; the per-joint residuals let the
+        identifiability analysis tell one joint's parameter from another's."""
         out = []
         for target in self.targets:
             run = target.case.run(plant)
@@ -224,13 +230,15 @@ class BagObjective:
             q_rec, tau_rec = target.smoothed_position[:m], target.smoothed_effort[:m]
             q_scale = max(float(np.sqrt(np.mean((q_rec - q_rec[0]) ** 2))), 1e-3)
             tau_scale = max(float(np.sqrt(np.mean(tau_rec ** 2))), 1e-3)
-            position = float(np.sqrt(np.mean((smoothed(run.position[:m], target.window) - q_rec) ** 2))) / q_scale
-            effort = float(np.sqrt(np.mean((smoothed(run.effort[:m], target.window) - tau_rec) ** 2))) / tau_scale
+            position = np.sqrt(np.mean((smoothed(run.position[:m], target.window) - q_rec) ** 2, axis=0)) / q_scale
+            effort = np.sqrt(np.mean((smoothed(run.effort[:m], target.window) - tau_rec) ** 2, axis=0)) / tau_scale
             ours = noise_statistic(run.position[:m])
             both = (ours > 0) & (target.noise > 0)
             noise = float(np.mean(np.log(ours[both] / target.noise[both]) ** 2)) if both.any() else 0.0
             record: dict[str, Any] = {
-                "bag": target.bag, "position": position, "effort": effort, "noise": noise,
+                "bag": target.bag, "position": float(np.sqrt(np.mean(position ** 2))),
+                "effort": float(np.sqrt(np.mean(effort ** 2))), "noise": noise,
+                "position_per_joint": position.tolist(), "effort_per_joint": effort.tolist(),
                 "targets": [{"metric": f"noise_rad[{j}]", "target": float(t), "ours": float(o),
                              "ratio": float(o / t) if t > 0 else None}
                             for j, (t, o) in enumerate(zip(target.noise, ours))]}
@@ -241,14 +249,20 @@ class BagObjective:
         return out
 
     def residuals(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Per bag ``position, effort, √noise``: the loss is their sum of squares (a failed run: every
-        residual ``sqrt(FAILED_LOSS)``)."""
+        """Per bag and joint the position and effort misfits over ``√n_joints``, then ``√noise``:
+        the loss is their sum of squares, per bag ``position² + effort² + noise`` (a failed run:
+        every residual ``sqrt(FAILED_LOSS)``)."""
+        joints = self.targets[0].position.shape[1] if self.targets else 0
+        size = (2 * joints + 1) * len(self.targets)
         try:
             terms = self.terms(candidate_plant(self.base_plant, self.fit, x))
         except (ValueError, ArithmeticError, RuntimeError):
-            return np.full(3 * len(self.targets), math.sqrt(FAILED_LOSS))
-        out = np.array([v for t in terms for v in (t["position"], t["effort"], math.sqrt(t["noise"]))])
-        return out if np.all(np.isfinite(out)) else np.full(out.size, math.sqrt(FAILED_LOSS))
+            return np.full(size, math.sqrt(FAILED_LOSS))
+        root = math.sqrt(joints)
+        out = np.array([v for t in terms
+                        for v in (*(p / root for p in t["position_per_joint"]),
+                                  *(e / root for e in t["effort_per_joint"]), math.sqrt(t["noise"]))])
+        return out if out.size == size and np.all(np.isfinite(out)) else np.full(size, math.sqrt(FAILED_LOSS))
 
     def __call__(self, x: Sequence[float] | np.ndarray) -> float:
         return float(np.sum(self.residuals(x) ** 2))

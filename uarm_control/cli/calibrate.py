@@ -177,7 +177,8 @@ def main(argv: list[str] | None = None) -> int:
                       fit_mean_abs_log_ratio=_mean_abs_log(cells), held_out_mean_abs_log_ratio=_mean_abs_log(held),
                       held_out_loss=mean_log_ratio_squared(held))
     report["wall_s"] = round(time.perf_counter() - t0, 3)
-    fitted = ", ".join(f"{label} = {p['fitted']:.6g}" for label, p in result.parameters.items())
+    fitted = ", ".join(f"{label} = {p['fitted']:.6g}" if "fitted" in p else f"{label} = {p['held']:.6g} (held)"
+                       for label, p in result.parameters.items())
     header = (f"{PLANT_NODE} fitted by calibrate ({report['target']}, loss {result.loss:.4g} from "
               f"{result.start_loss:.4g}, {result.evaluations} evaluations, {report['wall_s']:.0f} s):\n{fitted}\n"
               f"Use: plant_sim --ros-args --params-file {args.output.name}")

@@ -139,6 +139,8 @@ def main(argv: list[str] | None = None) -> int:
     print(result.table5_text)
     print()
     print(result.tables_text)
+    print(result.setpoints_text)
+    print()
     print(result.summary)
     print(f"wrote {out / MARKER}, {out / 'report.md'}, {len(result.runs)} bags in {out / 'bags'}"
           + (f", {len(result.figures)} figures in {out / 'figures'}" if result.figures else ""))

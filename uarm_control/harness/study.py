@@ -32,6 +32,7 @@ from ..scoring import BagError, format_tables, load_run, score_run
 from ..scoring.bagdata import experiment_window
 from ..scoring.metrics import RunScore
 from ..scoring.plots import plot_comparison, plot_run
+from ..seed000 import SETPOINT_TOLERANCE_DEG, TARGETS_DEG, at_setpoints
 from ..synthesis.design_file import design_to_dict, write_design_file
 from ..synthesis.pipeline import DesignOptions, design_all
 from ..synthesis.report.table5 import table5
@@ -42,7 +43,7 @@ from .machine import machine
 from .processes import run_in_processes
 
 __all__ = ["MARKER", "STARTED_MARKER", "StudyOptions", "StudyRun", "StudyResult", "prepare_output", "run_design",
-           "run_one", "run_all", "run_study"]
+           "run_one", "run_all", "run_study", "setpoint_text"]
 
 #: The file a finished study writes (its results), which also marks a folder as a study's output.
 MARKER = "results.json"
@@ -99,6 +100,7 @@ class StudyResult:
     tables_text: str
     summary: str
     figures: list[Path] = field(default_factory=list)
+    setpoints_text: str = ""
 
     @property
     def incomplete(self) -> list[dict[str, Any]]:
@@ -195,6 +197,8 @@ def run_one(run: StudyRun, domain: int | None = None,
         # run, without the idle time around a realtime one
         data = experiment_window(load_run(bag, need_phase=True))
         score = score_run(data)
+        # the seed's text as a check, read as calibrate and sweep read it: the last measured state
+        record["final_error_deg"] = [round(t - math.degrees(q), 4) for t, q in zip(TARGETS_DEG, data.position[-1])]
     except BagError as error:
         record["fault_reason"] = record["fault_reason"] or f"unscorable bag: {error}"
     record["scoring_time_s"] = round(time.perf_counter() - t1, 3)
@@ -270,6 +274,27 @@ def run_all(options: StudyOptions, design: Callable[[], Path],
     return [r for r, _ in ordered], [s for _, s in ordered if s is not None]
 
 
+def setpoint_text(runs: list[dict[str, Any]]) -> str:
+    """The seed's text as a check: each run's final error (target − last measured position, °) and whether it
+    is at its set-points (:func:`~uarm_control.seed000.at_setpoints`); runs without final
+    positions (faulted, realtime) are listed as such."""
+    tolerance = ", ".join(f"{t:g}° on joint {j + 1}" for j, t in enumerate(SETPOINT_TOLERANCE_DEG))
+    lines = ["Set-points (the seed: every run ends at them; within " + tolerance + ")", "",
+             "| run | final error joints 1 / 2 / 3 (°) | at the set-points |", "|---|---|---|"]
+    at = 0
+    for run in runs:
+        error = run.get("final_error_deg") if run.get("complete") else None
+        if error is None:
+            lines.append(f"| {run['law']}/{run['disturbance']} | – | not measured |")
+            continue
+        ok = at_setpoints(error)
+        at += ok
+        lines.append(f"| {run['law']}/{run['disturbance']} | " + " / ".join(f"{e:+.2f}" for e in error)
+                     + f" | {'yes' if ok else 'no'} |")
+    lines += ["", f"{at} of {len(runs)} runs at their set-points."]
+    return "\n".join(lines)
+
+
 def run_study(options: StudyOptions, log: Callable[[str], None],
               on_progress: Callable[[str, float], None] | None = None,
               on_done: Callable[[dict[str, Any]], None] | None = None) -> StudyResult:
@@ -314,8 +339,10 @@ def run_study(options: StudyOptions, log: Callable[[str], None],
         "scores": [s.record() for s in scores],
     }
     atomic_write_text(out / MARKER, json.dumps(results, indent=2) + "\n")
-    report = ["# Comparative study (seed 000)", "", f"Rig: {options.rig}.", "", summary, "", t5_text, "", tables]
+    setpoints = setpoint_text(runs)
+    report = ["# Comparative study (seed 000)", "", f"Rig: {options.rig}.", "", summary, "", t5_text, "", tables,
+              "", setpoints]
     if figures:
         report += ["", "## Figures", ""] + [f"![{f.stem}](figures/{f.name})" for f in figures]
     atomic_write_text(out / "report.md", "\n".join(report) + "\n")
-    return StudyResult(runs, scores, t5_text, tables, summary, figures)
+    return StudyResult(runs, scores, t5_text, tables, summary, figures, setpoints)
