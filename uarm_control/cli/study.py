@@ -63,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rig", default=DEFAULT_RIG,
                    help=f"seed 000's plant: {', '.join(RIGS)} (config/plant.yaml, it with ideal: true, "
                         f"config/plant_calibrated.yaml) or a plant params file (default: {DEFAULT_RIG}, the rig "
-                        "fitted to the seed's Tables 6-7 by calibrate)")
+                        "identified from the seed's Tables 6-7 and text by calibrate)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--jobs", type=int, default=0,
