@@ -19,7 +19,7 @@ import os
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from typing import Any, TypedDict
 
@@ -30,7 +30,10 @@ from ..progress import ProgressBar
 from .objective import candidate_plant
 from .space import FitParameter
 
-__all__ = ["CONVERGED", "TOLERANCE", "FitOptions", "FitResult", "fit_rig", "parallel_map", "Progress"]
+#: ``mapper(function, points) -> values``, in order (:func:`parallel_map`).
+PoolMap = Callable[[Callable[[Any], Any], list[Any]], list[Any]]
+
+__all__ = ["CONVERGED", "TOLERANCE", "FitOptions", "FitResult", "fit_rig", "parallel_map", "PoolMap", "Progress"]
 
 #: The refinement's convergence tolerance: every compass step below this (in the optimizer's
 #: coordinates: log10 units for a log-scaled parameter, 1e-3 ≈ 0.23 %) without an improvement.
@@ -93,8 +96,11 @@ class _SearchState(TypedDict):
 
 def fit_rig(objective: Callable[[np.ndarray], float], fit: Sequence[FitParameter],
             base_plant: Mapping[str, Any], options: FitOptions = FitOptions(),
-            progress: bool = True) -> FitResult:
-    """Minimize ``objective`` over ``fit``'s coordinates; returns the fitted rig and the figures."""
+            progress: bool = True, pool: PoolMap | None = None) -> FitResult:
+    """Minimize ``objective`` over ``fit``'s coordinates; returns the fitted rig and the figures.
+    ``pool``: a :func:`parallel_map` mapper to evaluate in (default: one of ``options.workers``
+    opened for this fit; a caller that fits and analyses several times passes its own, so the
+    worker processes start once)."""
     workers = options.workers or os.cpu_count() or 1
     dims = len(fit)
     members = _population(dims, workers)
@@ -105,7 +111,7 @@ def fit_rig(objective: Callable[[np.ndarray], float], fit: Sequence[FitParameter
     bar = Progress(members * (generations + 1) + options.refine_evaluations, enabled=progress)
     t0 = time.perf_counter()
     state: _SearchState = {"generations": 0, "stopped_by": "evaluation budget"}
-    with parallel_map(workers) as pool_map:
+    with nullcontext(pool) if pool is not None else parallel_map(workers) as pool_map:
         def mapper(function, candidates):
             losses = pool_map(function, list(candidates))
             bar.update(len(losses), losses)
@@ -184,7 +190,7 @@ def _compass(objective, x: np.ndarray, loss: float, fit: Sequence[FitParameter],
 
 
 @contextmanager
-def parallel_map(workers: int) -> Iterator[Callable[[Callable[[Any], Any], list[Any]], list[Any]]]:
+def parallel_map(workers: int) -> Iterator[PoolMap]:
     """A ``mapper(function, points) -> values`` over ``workers`` spawned processes (in order)."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # workers: no BLAS oversubscription on few cores
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:

@@ -106,12 +106,18 @@ def calibrate_rig(objective: ResidualObjective, base_plant: Mapping[str, Any], o
                   log: Callable[[str], None] = lambda message: None) -> Calibration:
     """Steps 1–4 of the module docstring on ``objective`` (whose ``fit`` names what may be fitted)."""
     options, analysis = options or FitOptions(), analysis or AnalysisOptions()
-    every = list(objective.fit)
     workers = options.workers or os.cpu_count() or 1
-    result = fit_rig(objective, every, base_plant, options, progress=progress)
+    with parallel_map(workers) as mapper:  # one set of worker processes for every step
+        return _calibrate(objective, base_plant, options, analysis, progress, log, mapper)
+
+
+def _calibrate(objective: ResidualObjective, base_plant: Mapping[str, Any], options: FitOptions,
+               analysis: AnalysisOptions, progress: bool, log: Callable[[str], None],
+               mapper: Mapper) -> Calibration:
+    every = list(objective.fit)
+    result = fit_rig(objective, every, base_plant, options, progress=progress, pool=mapper)
     first = result
-    with parallel_map(workers) as mapper:
-        sens, slices = _analyse(objective, result.plant, result.loss, analysis, mapper)
+    sens, slices = _analyse(objective, result.plant, result.loss, analysis, mapper)
     flat = [s["label"] for s in slices if s["flat"]]
     keep, held = identifiable_subset(sens, flat, analysis.max_collinearity)
     if not analysis.hold_unidentified:
@@ -130,7 +136,7 @@ def calibrate_rig(objective: ResidualObjective, base_plant: Mapping[str, Any], o
         refit = _restricted(objective, fitted)
         if fitted:  # from the first fit's optimum, which the global search found: a local refit
             local = dataclasses.replace(options, global_search=False)
-            result = fit_rig(refit, fitted, start, local, progress=progress)
+            result = fit_rig(refit, fitted, start, local, progress=progress, pool=mapper)
         else:
             loss = float(_restricted(objective, [])(np.zeros(0)))
             result = FitResult({}, dict(base_plant), loss, first.start_loss, 0, 0, 0.0, "nothing identifiable to fit")
@@ -139,14 +145,12 @@ def calibrate_rig(objective: ResidualObjective, base_plant: Mapping[str, Any], o
         result.wall_s += first.wall_s
         for p in fitted:  # the user's start, not the first fit's
             result.parameters[p.label]["start"] = p.current(base_plant)
-        with parallel_map(workers) as mapper:
-            sens, slices = _analyse(objective, result.plant, result.loss, analysis, mapper)
+        sens, slices = _analyse(objective, result.plant, result.loss, analysis, mapper)
     for p in every:
         if p.label in held:
             result.parameters[p.label] = {"held": p.current(base_plant), "start": p.current(base_plant),
                                           "bounds": [p.lower, p.upper], "scale": p.scale, "why": held[p.label]}
-    with parallel_map(workers) as mapper:
-        profiles = _profiles(objective, fitted, result, analysis, mapper)
+    profiles = _profiles(objective, fitted, result, analysis, mapper)
     report.update(fitted=[p.label for p in fitted], held=held, fitted_rig=sensitivity_report(sens, keep),
                   slices=slices, profiles=profiles,
                   thresholds={"flat_profile": FLAT_PROFILE, "max_collinearity": analysis.max_collinearity})
