@@ -188,7 +188,7 @@ def test_the_seed_orderings_that_hold_on_the_calibrated_rig(calibrated_runs, dis
 
 def test_the_mixed_law_reaches_its_set_points_on_the_calibrated_rig(calibrated_runs):
     """The seed's text (every run ends at its set-points) holds on the calibrated rig for H2/H∞ in
-    all three disturbances; the other laws miss on joint 3 (0.54-0.84°) or, under τd2, on the braked
+    all three disturbances; the other laws miss on joint 3 (0.55-0.84°) or, under τd2, on the braked
     joint 2 (1.6-2.3°) — docs/results.md."""
     from uarm_control.seed000 import at_setpoints
 

@@ -73,11 +73,12 @@ TARGETS_DEG: tuple[float, float, float] = (30.0, 20.0, 10.0)
 SETPOINT_TOLERANCE_DEG: tuple[float, float, float] = (0.5, 1.0, 0.5)
 
 
-def at_setpoints(final_error_deg: Sequence[float]) -> bool:
+def at_setpoints(final_error_deg: Sequence[float],
+                 tolerance_deg: Sequence[float] = SETPOINT_TOLERANCE_DEG) -> bool:
     """Whether a run that ended ``final_error_deg`` (target − position, degrees, per joint) off
-    its targets is at its set-points in the seed's sense (:data:`SETPOINT_TOLERANCE_DEG`)."""
-    return len(final_error_deg) == len(SETPOINT_TOLERANCE_DEG) and all(
-        abs(e) <= t for e, t in zip(final_error_deg, SETPOINT_TOLERANCE_DEG))
+    its targets is at its set-points in the seed's sense (default :data:`SETPOINT_TOLERANCE_DEG`)."""
+    return len(final_error_deg) == len(tolerance_deg) and all(
+        abs(e) <= t for e, t in zip(final_error_deg, tolerance_deg))
 
 
 #: ``T1 = [0.5] s``: joint 2's trajectory in phase 1.

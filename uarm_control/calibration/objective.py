@@ -142,7 +142,7 @@ class TableObjective:
             error = [float(e) for e in runs[case.law, case.disturbance].final_error_deg]
             setpoints.append({"law": case.law, "disturbance": case.disturbance, "final_error_deg": error,
                               "tolerance_deg": list(self.setpoint_tolerance_deg),
-                              "within": all(abs(e) <= t for e, t in zip(error, self.setpoint_tolerance_deg))})
+                              "within": seed000.at_setpoints(error, self.setpoint_tolerance_deg)})
         return cells, setpoints
 
     def residuals_of(self, plant: Mapping[str, Any]) -> np.ndarray:
