@@ -78,6 +78,26 @@ def test_nothing_below_the_nodes_imports_rclpy():
     assert out.stdout.strip() == "[]", out.stdout
 
 
+#: What the synthesis needs and a run never does: python-control brings matplotlib, cvxpy its
+#: solvers; together ≈ 2 s of CPU at every start of a node, a sweep worker or a calibration worker
+#: (measured: the controller node's import 3.2 → 1.0 s, the disturbance node's 2.5 → 1.0 s).
+SYNTHESIS_ONLY = ("control", "cvxpy", "matplotlib", "slycot")
+
+
+def test_the_nodes_and_a_run_do_not_load_the_synthesis_libraries(design_file):
+    """Every node's module, the calibration worker's and a whole robust-law run (the design file
+    read, the controller built, 5 s of plant time) load none of :data:`SYNTHESIS_ONLY`."""
+    code = ("import sys\n"
+            "import uarm_control.nodes.plant, uarm_control.nodes.controller, uarm_control.nodes.disturbance\n"
+            "import uarm_control.nodes.recorder, uarm_control.calibration.objective\n"
+            "from uarm_control.experiment import run_without_ros\n"
+            "from uarm_control.harness.config import experiment_parameters\n"
+            f"run = run_without_ros(experiment_parameters('mu', 'td1', {str(design_file)!r}))\n"
+            "assert run.phase[-1] > 0\n"
+            f"print(sorted(m for m in sys.modules if m.split('.')[0] in {SYNTHESIS_ONLY!r}))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
+
 # -- no import circles between modules (issue 23.3; imports under TYPE_CHECKING count) ------------------------
 def _module_name(path: Path, root: Path) -> str:
     parts = list(path.relative_to(root).with_suffix("").parts)

@@ -33,7 +33,6 @@ from ..contract import (
 )
 from ..models import build_model
 from ..synthesis.robotic_hinf import load_design_case, robotic_hinf_design
-from ..synthesis.seed004.design_file import load_seed004_controller
 from .apa import ApaProgram, ApaSchedule
 from .disturbances import GatedDisturbance
 from .output_feedback import OutputFeedbackProgram
@@ -148,6 +147,9 @@ def output_feedback_program_from(values: Mapping[str, Any]) -> OutputFeedbackPro
     if not values["design_file"]:
         raise ValueError(f"law {values['law']} needs design_file (design --seed 004 --json PATH)")
     _, period = control_period(values)
+    # imported here: the seed-004 design code brings cvxpy and python-control (≈1.4 s at every
+    # start of a node or worker that builds no seed-004 controller)
+    from ..synthesis.seed004.design_file import load_seed004_controller
     controller = load_seed004_controller(values["design_file"], values["law"], dt=period)
     model = build_model(FLEXIBLE_JOINT)
     motor = FLEXIBLE_JOINT_JOINTS[1]

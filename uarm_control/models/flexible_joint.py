@@ -57,8 +57,12 @@ def spring_torque(deflection: float, p: FlexibleJointParameters) -> float:
     case-by-case formula on every segment and is continuous at the breakpoints.
     """
     x = abs(deflection)
-    excess = np.maximum(0.0, x - spring_breakpoints(p))
-    return math.copysign(p.k_low * x + p.m_k * float(excess.sum()), deflection)
+    quarter = p.Psi * 0.25  # the breakpoints as spring_breakpoints computes them
+    e1, e2 = max(0.0, x - quarter), max(0.0, x - p.Psi * 0.5)
+    e3, e4 = max(0.0, x - p.Psi * 0.75), max(0.0, x - p.Psi * 1.0)
+    # plain floats (it runs in every RK4 stage), summed left to right as numpy sums the 4-vector
+    # of excesses: the value of the array form it replaced to the bit (checked on 200 001 deflections)
+    return math.copysign(p.k_low * x + p.m_k * (((e1 + e2) + e3) + e4), deflection)
 
 
 def spring_energy(deflection: float, p: FlexibleJointParameters) -> float:

@@ -8,12 +8,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 import scipy.linalg as sla
-from slycot import tb01id
 
 if TYPE_CHECKING:
+    import control
     from numpy.typing import ArrayLike
 
 __all__ = ["SS", "ss_balance", "lft_lower", "is_stable", "poles", "to_control", "series",
@@ -106,6 +105,8 @@ class SS:
 
 def to_control(sys: SS) -> control.StateSpace:
     """Convert to ``control.StateSpace`` (``dt=0`` for continuous time)."""
+    import control  # here, not at the top: python-control brings matplotlib (≈1.5 s), which the
+    # nodes that read a design file through this module never need
     return control.ss(sys.A, sys.B, sys.C, sys.D, 0 if sys.dt is None else sys.dt)
 
 
@@ -134,6 +135,7 @@ def ss_balance(sys: SS) -> tuple[SS, np.ndarray]:
     """
     if sys.nx == 0:
         return sys, np.ones(0)
+    from slycot import tb01id  # (as control in to_control)
     _, A, B, C, scale = tb01id(sys.nx, sys.ninputs, sys.noutputs, 10.0, sys.A.copy(),
                                sys.B.copy(), sys.C.copy(), job="A")
     return SS(A, B, C, sys.D, sys.dt), np.asarray(scale, float)
