@@ -126,12 +126,14 @@ def run_loop(sim: RigSimulator, experiment: ControlProgram,
                         final_targets=np.full(n, np.nan) if experiment.targets is None
                         else np.array(experiment.targets))
     session = ControlSession(experiment)  # autostart, hold_after_done: every state answered
-    names = list(sim.joint_names)
+    index = {joint: i for i, joint in enumerate(sim.joint_names)}
+    no_disturbance = np.zeros(n)
     m = sim.measurement()
     for k in range(rows):
-        for joint, engage in list(session.unanswered.items()):
-            if sim.brake_state(names.index(joint)) == engage:
-                session.brake_answered(joint, True, f"{joint} brake {'engaged' if engage else 'released'}")
+        if session.unanswered:
+            for joint, engage in list(session.unanswered.items()):
+                if sim.brake_state(index[joint]) == engage:
+                    session.brake_answered(joint, True, f"{joint} brake {'engaged' if engage else 'released'}")
         answer = session.answer(sim.time_ns, m.position, m.velocity)  # plant time sim.time_ns * 1e-9 = m.time
         if answer.kind is Reply.WAIT:
             # only the APA experiment's step waits for a brake confirmation (returns None)
@@ -141,15 +143,15 @@ def run_loop(sim: RigSimulator, experiment: ControlProgram,
         out = answer.output
         assert out is not None  # every answer to a state but WAIT carries the program's output
         for request in out.brake_requests:
-            sim.request_brake(names.index(request.joint), request.engage)
+            sim.request_brake(index[request.joint], request.engage)
             run.brake_log.append((m.time, request.joint, request.engage))
         if answer.kind is Reply.HOLD:
             session.release()  # the rig has registered the requests already: nothing to wait for
-        tau_d = np.zeros(n) if disturbance is None else np.asarray(disturbance(m.time), float)
+        tau_d = no_disturbance if disturbance is None else np.asarray(disturbance(m.time), float)
         run.time[k], run.position[k], run.velocity[k], run.effort[k] = m.time, m.position, m.velocity, m.effort
         run.disturbance[k], run.phase[k] = tau_d, int(out.phase)
         for joint, value in zip(out.reference_joints, out.reference_position):
-            run.reference[k, names.index(joint)] = value
+            run.reference[k, index[joint]] = value
         if k < rows - 1:
             m = sim.step(out.torque, tau_d)
         if out.phase == Phase.FAULT:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 from .. import seed000, seed001, seed004
 from ..contract import DISTURBANCE_PROFILES, SQUARE
@@ -111,7 +112,7 @@ class GatedDisturbance:
             raise ValueError(f"square_amplitude must be finite and square_period > 0, got "
                              f"{self.square_amplitude}, {self.square_period}")
 
-    @property
+    @cached_property
     def joints(self) -> tuple[str, ...]:
         return tuple(part.strip() for part in self.joint.split(",") if part.strip())
 
@@ -120,7 +121,7 @@ class GatedDisturbance:
         """Index of the first disturbed joint."""
         return self.joint_names.index(self.joints[0])
 
-    @property
+    @cached_property  # (read at every period: parsed once)
     def joint_indices(self) -> tuple[int, ...]:
         return tuple(self.joint_names.index(joint) for joint in self.joints)
 
