@@ -85,15 +85,15 @@ SYNTHESIS_ONLY = ("control", "cvxpy", "matplotlib", "slycot")
 
 
 def test_the_nodes_and_a_run_do_not_load_the_synthesis_libraries(design_file):
-    """Every node's module, the calibration worker's and a whole robust-law run (the design file
-    read, the controller built, 5 s of plant time) load none of :data:`SYNTHESIS_ONLY`."""
+    """Every node's module, the calibration worker's and a robust-law run (the design file read,
+    the controller built, both phases: 2.5 s of plant time) load none of :data:`SYNTHESIS_ONLY`."""
     code = ("import sys\n"
             "import uarm_control.nodes.plant, uarm_control.nodes.controller, uarm_control.nodes.disturbance\n"
             "import uarm_control.nodes.recorder, uarm_control.calibration.objective\n"
             "from uarm_control.experiment import run_without_ros\n"
             "from uarm_control.harness.config import experiment_parameters\n"
-            f"run = run_without_ros(experiment_parameters('mu', 'td1', {str(design_file)!r}))\n"
-            "assert run.phase[-1] > 0\n"
+            f"run = run_without_ros(experiment_parameters('mu', 'td1', {str(design_file)!r}), 2.5)\n"
+            "assert set(run.phase.tolist()) == {1, 2}\n"
             f"print(sorted(m for m in sys.modules if m.split('.')[0] in {SYNTHESIS_ONLY!r}))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout

@@ -177,6 +177,28 @@ def test_malformed_joint_states_are_errors(tmp_path, state, message):
         load_run(bag)
 
 
+def test_a_cdr_encapsulation_other_than_plain_cdr_is_named(tmp_path):
+    """Parameter-list CDR (00 03), which neither our reader nor rosbags' deserializer reads."""
+    def marked(k: int) -> bytes:
+        data = joint_state(k * H_NS, NAMES, [0.0] * 3, None, [0.1, 0, 0])
+        return data[:1] + b"\x03" + data[2:] if k == 4 else data
+    with pytest.raises(BagError, match="malformed sensor_msgs/msg/JointState on /joint_states at bag time "
+                                       "4000000 ns: CDR encapsulation 0003 is not plain CDR"):
+        load_run(_short_run(tmp_path, "pl_cdr", state=marked))
+
+
+def test_a_topic_recorded_with_another_type_is_named(tmp_path):
+    from uarm_control.recording.topics import CONTRACT_TOPICS, TopicSpec
+    topics = [TopicSpec(t.name, "std_msgs/msg/Float64MultiArray") if t.name == "/uarm/controller/reference" else t
+              for t in CONTRACT_TOPICS]
+    entries = [("/joint_states", k * H_NS, joint_state(k * H_NS, NAMES, [0.0] * 3, None, [0.0] * 3)) for k in range(3)]
+    entries += [("/uarm/controller/reference", k * H_NS, float_array([0.2])) for k in range(3)]
+    bag = write_bag(tmp_path / "typed", entries, topics=topics)
+    with pytest.raises(BagError, match="/uarm/controller/reference is recorded as std_msgs/msg/Float64MultiArray, "
+                                       "the contract's type is sensor_msgs/msg/JointState"):
+        load_run(bag)
+
+
 def test_two_runs_in_one_bag_are_an_error(tmp_path):
     reset = [("/joint_states", 3 * H_NS, joint_state(3 * H_NS, NAMES, [0.5, 0.0, 0.0], None, [0.0] * 3))]
     with pytest.raises(BagError, match="more than one run"):

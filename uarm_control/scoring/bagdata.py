@@ -8,17 +8,21 @@ stamp. Phase changes are placed on the plant time of their bag entry.
 """
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from .. import wire
 from ..contract import ARRAY_STAMP_PREFIX, REFERENCE_PHASE_PREFIX, RESET_SERVICE, Phase, parse_prefixed_int
 from ..errors import UarmError
 from ..recording.metadata import read_custom_data
-from ..recording.topics import CLOCK, COMMANDS, DISTURBANCE, JOINT_STATES, PHASE, REFERENCE
+from ..recording.topics import CLOCK, COMMANDS, CONTRACT_BY_NAME, DISTURBANCE, JOINT_STATES, PHASE, REFERENCE
 from ..recording.writer import STATE_KEY
 
 
@@ -114,29 +118,38 @@ class RunData:
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
-def _vector(values: object, n: int, what: str, bag: str, stamp: int) -> np.ndarray:
-    array = np.asarray(values, dtype=float)
-    if array.shape != (n,):
-        raise BagError(f"{bag}: {what} at stamp {stamp} ns has {array.size} entries, expected {n}")
-    if not np.all(np.isfinite(array)):
-        raise BagError(f"{bag}: {what} at stamp {stamp} ns has non-finite entries {array.tolist()}")
-    return array
+def _vector(values: Sequence[float], n: int, what: str, bag: str, stamp: int) -> np.ndarray:
+    if len(values) != n:
+        raise BagError(f"{bag}: {what} at stamp {stamp} ns has {len(values)} entries, expected {n}")
+    if not all(map(math.isfinite, values)):  # (on the floats: a tenth of numpy's cost on 3 of them)
+        raise BagError(f"{bag}: {what} at stamp {stamp} ns has non-finite entries {[float(v) for v in values]}")
+    return np.array(values, dtype=float)
 
 
-def _optional_vector(values: object, n: int, what: str, bag: str, stamp: int) -> np.ndarray:
+def _optional_vector(values: Sequence[float], n: int, what: str, bag: str, stamp: int) -> np.ndarray:
     """:func:`_vector`, or NaNs where the message leaves the field empty (JointState allows it)."""
-    return np.full(n, np.nan) if len(values) == 0 else _vector(values, n, what, bag, stamp)  # type: ignore[arg-type]
+    return np.full(n, np.nan) if len(values) == 0 else _vector(values, n, what, bag, stamp)
 
 
-def _stamp(msg: object) -> int:
-    stamp = msg.header.stamp  # type: ignore[attr-defined]
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+#: The message types a run's bag holds, read by :mod:`uarm_control.wire`'s CDR readers (tested
+#: against rosbags' deserializer, which reads plain CDR only as they do; load_run of a 50 000-step
+#: seed-004 bag 7.0 → 3.4 s with the checks below, the same arrays to the bit):
+#: ``(label of dim[0] or None, data)`` for the arrays, the value for UInt8.
+_FAST_READERS = {
+    "sensor_msgs/msg/JointState": wire.read_joint_state,
+    "std_msgs/msg/Float64MultiArray": lambda data: _array(wire.read_float64_array(data)),
+    "std_msgs/msg/UInt8": wire.read_uint8,
+}
 
 
-def _deserialize(reader: AnyReader, data: bytes, msgtype: str, bag: str, topic: str, timestamp: int) -> object:
+def _array(msg: wire.ArrayData) -> tuple[str | None, tuple[float, ...]]:
+    return (msg.dims[0][0] if msg.dims else None), msg.data
+
+
+def _deserialize(data: bytes, msgtype: str, bag: str, topic: str, timestamp: int) -> object:
     try:
-        return reader.deserialize(data, msgtype)
-    except Exception as error:  # rosbags raises assorted errors on truncated CDR
+        return _FAST_READERS[msgtype](data)
+    except wire.MalformedMessage as error:  # truncated, or not plain CDR (which rosbags refuses too)
         raise BagError(f"{bag}: malformed {msgtype} on {topic} at bag time {timestamp} ns: {error}") from None
 
 
@@ -182,6 +195,10 @@ def load_run(bag: Path | str, *,
         # stamped arrays: state stamp -> values
         answers: dict[str, dict[int, np.ndarray]] = {DISTURBANCE.name: {}, COMMANDS.name: {}}
         wanted = [c for c in reader.connections if c.topic in needed or c.topic == PHASE.name or c.topic in answers]
+        for c in wanted:
+            if c.msgtype != CONTRACT_BY_NAME[c.topic].msgtype:
+                raise BagError(f"{name}: {c.topic} is recorded as {c.msgtype}, the contract's type is "
+                               f"{CONTRACT_BY_NAME[c.topic].msgtype}")
         states: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         references: dict[int, tuple[list[str], np.ndarray]] = {}
         reference_phases: dict[int, int] = {}
@@ -189,19 +206,20 @@ def load_run(bag: Path | str, *,
         arrivals: list[tuple[int, int]] = []  # (bag timestamp, stamp) of every joint state
         joint_names: list[str] | None = None
         for connection, timestamp, data in reader.messages(connections=wanted):
-            msg = _deserialize(reader, data, connection.msgtype, name, connection.topic, timestamp)
+            msg = _deserialize(data, connection.msgtype, name, connection.topic, timestamp)
             if connection.topic == JOINT_STATES.name:
-                stamp = _stamp(msg)
-                names = list(msg.name)  # type: ignore[attr-defined]
+                assert isinstance(msg, wire.JointStateData)  # the topic's type (checked below)
+                stamp = msg.stamp_ns
+                names = list(msg.name)
                 if joint_names is None:
                     joint_names = names
                 elif names != joint_names:
                     raise BagError(f"{name}: {JOINT_STATES.name} names change at stamp {stamp} ns: "
                                    f"{joint_names} -> {names}")
                 n = len(names)
-                sample = (_vector(msg.position, n, f"{JOINT_STATES.name} position", name, stamp),  # type: ignore[attr-defined]
-                          _vector(msg.effort, n, f"{JOINT_STATES.name} effort", name, stamp),  # type: ignore[attr-defined]
-                          _optional_vector(msg.velocity, n, f"{JOINT_STATES.name} velocity", name, stamp))  # type: ignore[attr-defined]
+                sample = (_vector(msg.position, n, f"{JOINT_STATES.name} position", name, stamp),
+                          _vector(msg.effort, n, f"{JOINT_STATES.name} effort", name, stamp),
+                          _optional_vector(msg.velocity, n, f"{JOINT_STATES.name} velocity", name, stamp))
                 arrivals.append((timestamp, stamp))
                 previous = states.setdefault(stamp, sample)
                 if previous is not sample and not all(np.array_equal(a, b, equal_nan=True)
@@ -209,11 +227,11 @@ def load_run(bag: Path | str, *,
                     raise BagError(f"{name}: two different {JOINT_STATES.name} with stamp {stamp} ns: the bag holds "
                                    f"more than one run (a {RESET_SERVICE} restarts the stamps); record one bag per run")
             elif connection.topic == REFERENCE.name:
-                stamp = _stamp(msg)
-                names = list(msg.name)  # type: ignore[attr-defined]
-                ref = (names, _vector(msg.position, len(names), f"{REFERENCE.name} position",  # type: ignore[attr-defined]
-                                      name, stamp))
-                said = parse_prefixed_int(msg.header.frame_id, REFERENCE_PHASE_PREFIX)  # type: ignore[attr-defined]
+                assert isinstance(msg, wire.JointStateData)
+                stamp = msg.stamp_ns
+                names = list(msg.name)
+                ref = (names, _vector(msg.position, len(names), f"{REFERENCE.name} position", name, stamp))
+                said = parse_prefixed_int(msg.frame_id, REFERENCE_PHASE_PREFIX)
                 if said is not None:
                     reference_phases[stamp] = said
                 previous_ref = references.setdefault(stamp, ref)
@@ -221,12 +239,12 @@ def load_run(bag: Path | str, *,
                                                 not np.array_equal(previous_ref[1], ref[1])):
                     raise BagError(f"{name}: two different {REFERENCE.name} with stamp {stamp} ns")
             elif connection.topic in answers:
-                dims = msg.layout.dim  # type: ignore[attr-defined]
-                answered = parse_prefixed_int(dims[0].label, ARRAY_STAMP_PREFIX) if dims else None
+                label, values = cast("tuple[str | None, tuple[float, ...]]", msg)
+                answered = parse_prefixed_int(label, ARRAY_STAMP_PREFIX) if label is not None else None
                 if answered is not None:  # a sample without a stamp label answers no particular state
-                    answers[connection.topic][answered] = np.asarray(msg.data, dtype=float)  # type: ignore[attr-defined]
+                    answers[connection.topic][answered] = np.asarray(values, dtype=float)
             else:
-                phases.append((timestamp, int(msg.data)))  # type: ignore[attr-defined]
+                phases.append((timestamp, int(msg)))  # type: ignore[call-overload]
     finally:
         reader.close()
     assert joint_names is not None
