@@ -12,7 +12,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 from rosbags.highlevel import AnyReader
@@ -146,6 +146,14 @@ def _array(msg: wire.ArrayData) -> tuple[str | None, tuple[float, ...]]:
     return (msg.dims[0][0] if msg.dims else None), msg.data
 
 
+def _check_types(bag: str, connections: Sequence[Any]) -> None:
+    """Each topic read has the contract's type (else the readers would misread its bytes)."""
+    for c in connections:
+        if c.msgtype != CONTRACT_BY_NAME[c.topic].msgtype:
+            raise BagError(f"{bag}: {c.topic} is recorded as {c.msgtype}, the contract's type is "
+                           f"{CONTRACT_BY_NAME[c.topic].msgtype}")
+
+
 def _deserialize(data: bytes, msgtype: str, bag: str, topic: str, timestamp: int) -> object:
     try:
         return _FAST_READERS[msgtype](data)
@@ -195,10 +203,7 @@ def load_run(bag: Path | str, *,
         # stamped arrays: state stamp -> values
         answers: dict[str, dict[int, np.ndarray]] = {DISTURBANCE.name: {}, COMMANDS.name: {}}
         wanted = [c for c in reader.connections if c.topic in needed or c.topic == PHASE.name or c.topic in answers]
-        for c in wanted:
-            if c.msgtype != CONTRACT_BY_NAME[c.topic].msgtype:
-                raise BagError(f"{name}: {c.topic} is recorded as {c.msgtype}, the contract's type is "
-                               f"{CONTRACT_BY_NAME[c.topic].msgtype}")
+        _check_types(name, wanted)
         states: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         references: dict[int, tuple[list[str], np.ndarray]] = {}
         reference_phases: dict[int, int] = {}
