@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -44,10 +45,17 @@ class FlexibleJointParameters:
         """Slope increment per segment, ``(k_high - k_low) / 4``."""
         return (self.k_high - self.k_low) / 4.0
 
+    @cached_property
+    def breakpoints(self) -> tuple[float, float, float, float]:
+        """The deflections iΨ/4, i = 1 … 4, where the spring's slope changes (rad), as floats
+        (read in every RK4 stage)."""
+        b1, b2, b3, b4 = (self.Psi * np.array([0.25, 0.5, 0.75, 1.0])).tolist()
+        return b1, b2, b3, b4
+
 
 def spring_breakpoints(p: FlexibleJointParameters) -> FloatArray:
-    """The deflections iΨ/4, i = 1 … 4, where the spring's slope changes (rad)."""
-    return p.Psi * np.array([0.25, 0.5, 0.75, 1.0])
+    """:attr:`FlexibleJointParameters.breakpoints` as an array."""
+    return np.array(p.breakpoints)
 
 
 def spring_torque(deflection: float, p: FlexibleJointParameters) -> float:
@@ -57,12 +65,11 @@ def spring_torque(deflection: float, p: FlexibleJointParameters) -> float:
     case-by-case formula on every segment and is continuous at the breakpoints.
     """
     x = abs(deflection)
-    quarter = p.Psi * 0.25  # the breakpoints as spring_breakpoints computes them
-    e1, e2 = max(0.0, x - quarter), max(0.0, x - p.Psi * 0.5)
-    e3, e4 = max(0.0, x - p.Psi * 0.75), max(0.0, x - p.Psi * 1.0)
+    b1, b2, b3, b4 = p.breakpoints
     # plain floats (it runs in every RK4 stage), summed left to right as numpy sums the 4-vector
     # of excesses: the value of the array form it replaced to the bit (checked on 200 001 deflections)
-    return math.copysign(p.k_low * x + p.m_k * (((e1 + e2) + e3) + e4), deflection)
+    excess = ((max(0.0, x - b1) + max(0.0, x - b2)) + max(0.0, x - b3)) + max(0.0, x - b4)
+    return math.copysign(p.k_low * x + p.m_k * excess, deflection)
 
 
 def spring_energy(deflection: float, p: FlexibleJointParameters) -> float:
@@ -89,7 +96,7 @@ class FlexibleJointModel(RobotModel):
         p = self.parameters
         self.default_torque_limit = (0.0, p.torque_limit)  # the arm side has no motor
         self._M = np.diag([p.J_a, p.J_m])
-        self._breaks = spring_breakpoints(p).tolist()
+        self._breaks = p.breakpoints
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
         return self._M.copy()

@@ -121,7 +121,7 @@ _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 def _vector(values: Sequence[float], n: int, what: str, bag: str, stamp: int) -> np.ndarray:
     if len(values) != n:
         raise BagError(f"{bag}: {what} at stamp {stamp} ns has {len(values)} entries, expected {n}")
-    if not all(map(math.isfinite, values)):  # (on the floats: a tenth of numpy's cost on 3 of them)
+    if not all(map(math.isfinite, values)):  # on the floats, before any array is made (per sample)
         raise BagError(f"{bag}: {what} at stamp {stamp} ns has non-finite entries {[float(v) for v in values]}")
     return np.array(values, dtype=float)
 
@@ -213,7 +213,7 @@ def load_run(bag: Path | str, *,
         for connection, timestamp, data in reader.messages(connections=wanted):
             msg = _deserialize(data, connection.msgtype, name, connection.topic, timestamp)
             if connection.topic == JOINT_STATES.name:
-                assert isinstance(msg, wire.JointStateData)  # the topic's type (checked below)
+                assert isinstance(msg, wire.JointStateData)  # the topic's type (_check_types)
                 stamp = msg.stamp_ns
                 names = list(msg.name)
                 if joint_names is None:
