@@ -76,6 +76,27 @@ def test_the_study_runs_on_the_rig_it_is_given(tmp_path, design_file):
     assert not (tmp_path / "other").exists()
 
 
+def test_the_final_errors_are_against_the_targets_of_the_studys_own_config(tmp_path, design_file):
+    """--config DIR with other targets_deg: the controller drives to them, and the final error of the
+    seed's set-point check is taken against them (not against the seed's 30/20/10°)."""
+    import shutil
+
+    from uarm_control.harness.config import config_dir
+    config = tmp_path / "config"
+    shutil.copytree(config_dir(), config)
+    text = (config / "controller.yaml").read_text()
+    assert "targets_deg: [30.0, 20.0, 10.0]" in text
+    (config / "controller.yaml").write_text(text.replace("targets_deg: [30.0, 20.0, 10.0]",
+                                                         "targets_deg: [25.0, 20.0, 5.0]"))
+    out = tmp_path / "study"
+    assert study(["--output", str(out), "--laws", "ct", "--disturbances", "none", "--no-progress", "--no-figures",
+                  "--rig", "default", "--config", str(config), "--design-file", str(design_file)]) == 0
+    final = np.degrees(load_run(out / "bags" / "ct_none").position[-1])
+    error = json.loads((out / "results.json").read_text())["runs"][0]["final_error_deg"]
+    np.testing.assert_allclose(error, [25.0, 20.0, 5.0] - final, atol=1e-4)  # (rounded to 1e-4 °)
+    assert abs(final[0] - 25.0) < 0.5 and abs(final[2] - 5.0) < 0.5  # it went there, not to 30 and 10
+
+
 def test_a_faulted_run_is_reported_at_once_in_one_line_and_the_study_says_what_failed(tmp_path, design_file,
                                                                                       capsys):
     """issue 19: a faulted run raised only after every other run had finished, its bag said

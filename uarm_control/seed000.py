@@ -12,7 +12,7 @@ from the rest of the package.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 # -- Table 1: the UArm II -----------------------------------------------------------------------------
@@ -71,6 +71,11 @@ TARGETS_DEG: tuple[float, float, float] = (30.0, 20.0, 10.0)
 #: within 0.5° of its target on the controlled joints 1 and 3, and within 1.0° on joint 2, which
 #: is braked where phase 1 left it (docs/assumptions.md, C14).
 SETPOINT_TOLERANCE_DEG: tuple[float, float, float] = (0.5, 1.0, 0.5)
+
+
+def final_error_deg(targets_deg: Iterable[float], final_position_rad: Iterable[float]) -> list[float]:
+    """Target − final position per joint (°), the reading of the seed's set-point text."""
+    return [float(t) - math.degrees(float(q)) for t, q in zip(targets_deg, final_position_rad)]
 
 
 def at_setpoints(final_error_deg: Sequence[float],

@@ -9,7 +9,6 @@ owns its process's CPU and its ROS context while it runs.
 from __future__ import annotations
 
 import hashlib
-import math
 import shutil
 import tempfile
 import threading
@@ -21,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import seed000
 from ..atomic import atomic_write_text
 from ..contract import COMPUTED_TORQUE, Phase
 from ..experiment import ExperimentParameters
@@ -154,7 +154,7 @@ def run_sweep_task(run: SweepRun, design_text: str = "") -> dict[str, Any]:
             if last_position is None:
                 last_position = np.asarray(outcome.final_positions, dtype=float)
             targets = [float(t) for t in controller["targets_deg"]]
-            final_error = [t - math.degrees(float(q)) for t, q in zip(targets, last_position)]
+            final_error = seed000.final_error_deg(targets, last_position)
             active = [c == "A" for c in str(run.plant["configuration"]).upper()]
             reasons = judge(final_error, effort, list(run.plant["torque_limit"]), active, fault_reason)
         finally:

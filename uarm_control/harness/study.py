@@ -32,7 +32,7 @@ from ..scoring import BagError, format_tables, load_run, score_run
 from ..scoring.bagdata import experiment_window
 from ..scoring.metrics import RunScore
 from ..scoring.plots import plot_comparison, plot_run
-from ..seed000 import SETPOINT_TOLERANCE_DEG, TARGETS_DEG, at_setpoints
+from ..seed000 import SETPOINT_TOLERANCE_DEG, at_setpoints, final_error_deg
 from ..synthesis.design_file import design_to_dict, write_design_file
 from ..synthesis.pipeline import DesignOptions, design_all
 from ..synthesis.report.table5 import table5
@@ -164,6 +164,13 @@ def _run_lockstep(run: StudyRun, bag: Path, domain: int, progress: Callable[[flo
             "fault_reason": outcome.fault_reason if outcome.final_phase == Phase.FAULT else ""}
 
 
+def _targets_deg(run: StudyRun) -> list[float]:
+    """``targets_deg`` of the controller the run used (its config folder's, else the default)."""
+    parameters = experiment_parameters(run.law, run.disturbance, run.design_file,
+                                       Path(run.config) if run.config else None, rig=run.rig)
+    return [float(t) for t in parameters.complete()[1]["targets_deg"]]
+
+
 def run_one(run: StudyRun, domain: int | None = None,
             progress: Callable[[float], None] | None = None) -> tuple[dict[str, Any], RunScore | None]:
     """Run, record, score and plot one experiment; returns ``(run record, RunScore or None)``.
@@ -198,7 +205,9 @@ def run_one(run: StudyRun, domain: int | None = None,
         data = experiment_window(load_run(bag, need_phase=True))
         score = score_run(data)
         # the seed's text as a check, read as calibrate and sweep read it: the last measured state
-        record["final_error_deg"] = [round(t - math.degrees(q), 4) for t, q in zip(TARGETS_DEG, data.position[-1])]
+        # against the targets of the run's own controller parameters
+        targets = _targets_deg(run)
+        record["final_error_deg"] = [round(e, 4) for e in final_error_deg(targets, data.position[-1])]
     except BagError as error:
         record["fault_reason"] = record["fault_reason"] or f"unscorable bag: {error}"
     record["scoring_time_s"] = round(time.perf_counter() - t1, 3)
