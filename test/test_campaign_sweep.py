@@ -26,7 +26,10 @@ from uarm_control.campaign.perturbation import (
 from uarm_control.campaign.records import RUN_FIELDS, load_results, run_key, save_results
 from uarm_control.campaign.sweep import SweepOptions, nominal_nodes, run_sweep, sweep_run
 from uarm_control.campaign.task import SweepRun, judge, run_sweep_task
-from uarm_control.scoring import load_run
+from uarm_control.harness.selfcheck import DIRECT, SelfCheckError, checked_keys
+from uarm_control.harness.selfcheck import NODES as THROUGH_NODES
+from uarm_control.scoring import load_run, score_run
+from uarm_control.scoring.bagdata import experiment_window
 from uarm_control.sim.parameters import rig_from
 
 #: Module-scoped fixtures: every test of this file on one pytest-xdist worker.
@@ -108,20 +111,25 @@ def test_results_are_written_whole_or_not_at_all(tmp_path):
 
 
 # -- one run -----------------------------------------------------------------------------------------------
-def _run(sample: int, law: str, disturbance: str, seed: int = 5, bag: str = "") -> SweepRun:
-    return sweep_run(seed, sample, law, disturbance, NODES, bag=bag)
+def _run(sample: int, law: str, disturbance: str, seed: int = 5, bag: str = "", through: str = DIRECT,
+         check: bool = False) -> SweepRun:
+    return sweep_run(seed, sample, law, disturbance, NODES, bag=bag, through=through, check=check)
 
 
 def _scores(record: dict) -> tuple:
     return tuple(record[k] for k in ("E_tau", "L2_deg", "L2_sq_deg", "final_error_deg", "failed", "failure"))
 
 
-def test_the_same_sample_gives_the_same_scores_and_is_scored_from_its_bag(tmp_path):
-    first = run_sweep_task(_run(0, "ct", "td1", bag=str(tmp_path / "bag")))
+def test_the_same_sample_gives_the_same_scores_by_either_path_and_its_bag_is_kept(tmp_path):
+    first = run_sweep_task(_run(0, "ct", "td1", bag=str(tmp_path / "bag")))  # direct, and recorded through the nodes
     second = run_sweep_task(_run(0, "ct", "td1"))
-    assert _scores(first) == _scores(second)
+    through = run_sweep_task(_run(0, "ct", "td1", through=THROUGH_NODES))
+    assert _scores(first) == _scores(second) == _scores(through)
+    assert (first["through"], first["checked"], second["checked"]) == (DIRECT, True, False)
+    assert (through["through"], through["checked"]) == (THROUGH_NODES, False) and second["domain"] is None
     assert set(RUN_FIELDS) <= set(first)
     data = load_run(tmp_path / "bag", need_phase=True)
+    assert score_run(experiment_window(data)).E_tau == first["E_tau"]
     assert data.controller == "ct" and data.disturbance == "td1"
     # the true rig of the sample ran: its torque limit bounds the recorded effort of joint 1
     assert np.abs(data.effort[:, 0]).max() <= first["params"]["torque_limit"][0] + 1e-12
@@ -137,12 +145,65 @@ def test_concurrent_runs_never_see_each_others_topics():
     """Two runs at the same time in two processes, each on its own domain: each gives exactly what it
     gives alone. A message of the other run (a state, a command, a disturbance) would change its
     lockstep exchange and so its scores; each bag also holds one plant's states only."""
-    runs = [_run(2, "ct", "none"), _run(3, "ct", "td2")]
+    runs = [_run(2, "ct", "none", through=THROUGH_NODES), _run(3, "ct", "td2", through=THROUGH_NODES)]
     alone = [_scores(run_sweep_task(run)) for run in runs]
     with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
         together = list(pool.map(_run_in_child, runs))
     assert [_scores(r) for r in together] == alone
     assert together[0]["domain"] != together[1]["domain"]
+
+
+# -- the direct path's self-check ---------------------------------------------------------------------------
+def test_the_checked_runs_are_seeded_one_in_n_and_at_least_one_per_law():
+    keys = [(s, law, d) for s in range(400) for law in ("ct", "h2", "mu") for d in ("none", "td1")]
+    chosen = checked_keys(keys, 20, seed=4, law=lambda k: k[1])
+    assert chosen == checked_keys(list(reversed(keys)), 20, seed=4, law=lambda k: k[1])  # the keys alone decide
+    assert chosen != checked_keys(keys, 20, seed=5, law=lambda k: k[1])
+    # binomial(2400, 1/20): mean 120, sd 10.7; +3 for the per-law picks
+    assert 120 - 4 * 10.7 < len(chosen) < 123 + 4 * 10.7
+    few = [(0, "ct", "none"), (0, "mu", "none"), (1, "mu", "none")]
+    assert {k[1] for k in checked_keys(few, 20, seed=4, law=lambda k: k[1])} == {"ct", "mu"}
+    assert checked_keys(few, 1, seed=4, law=lambda k: k[1]) == set(few)
+    with pytest.raises(ValueError, match="every >= 1"):
+        checked_keys(few, 0, seed=4, law=lambda k: k[1])
+
+
+def test_a_direct_run_that_differs_from_the_nodes_by_one_ulp_stops_the_check(monkeypatch):
+    import uarm_control.campaign.task as task
+
+    real = task.run_without_ros
+
+    def off_by_one_ulp(parameters, **kwargs):
+        run = real(parameters, **kwargs)
+        run.effort[2500, 0] = np.nextafter(run.effort[2500, 0], np.inf)
+        return run
+    monkeypatch.setattr(task, "run_without_ros", off_by_one_ulp)
+    assert run_sweep_task(_run(0, "ct", "none"))["checked"] is False  # unchecked: nothing to compare with
+    with pytest.raises(SelfCheckError, match=r"effort differs first at t = 2\.500 s"):
+        run_sweep_task(_run(0, "ct", "none", check=True))
+
+
+def test_a_failed_self_check_stops_the_sweep_and_keeps_what_finished(tmp_path, monkeypatch, design_file):
+    """The cluster is replaced by one that returns a real record, then a run whose check failed."""
+    import uarm_control.campaign.execution as execution
+
+    class Cluster:
+        workers, dashboard = 1, ""
+
+        def close(self):
+            pass
+
+    def run_on_cluster(cluster, tasks, design_text, needs_design):
+        yield run_sweep_task(tasks[0], design_text)
+        yield execution.RunError(tasks[1], SelfCheckError("sample 0 ct/none: effort differs"))
+        pytest.fail("the sweep went on after a failed self-check")
+    monkeypatch.setattr(execution, "open_cluster", lambda *args: Cluster())
+    monkeypatch.setattr(execution, "run_on_cluster", run_on_cluster)
+    options = SweepOptions(output=tmp_path, samples=3, laws=("ct",), disturbances=("none",), seed=2,
+                           design_file=str(design_file), progress=False, report=False)
+    with pytest.raises(SelfCheckError, match="self-check failed, sweep stopped: sample 0 ct/none: effort differs"):
+        run_sweep(options, log=lambda m: None)
+    assert [run_key(r) for r in load_results(tmp_path / "results.json")[1]] == [(0, "ct", "none")]
 
 
 # -- sweeps ------------------------------------------------------------------------------------------------
@@ -154,7 +215,7 @@ def _small(tmp_path: Path, design_file: Path, **kwargs) -> SweepOptions:
 @pytest.fixture(scope="module")
 def local_sweep(tmp_path_factory, design_file):
     out = tmp_path_factory.mktemp("local_sweep")
-    outcome = run_sweep(_small(out, design_file, workers=2, bags=True), log=lambda m: None)
+    outcome = run_sweep(_small(out, design_file, workers=2, bags=True, through=THROUGH_NODES), log=lambda m: None)
     return out, outcome
 
 
@@ -165,17 +226,17 @@ def test_a_small_sweep_on_a_local_cluster(local_sweep, design_file):
     assert sorted(run_key(r) for r in runs) == [(s, law, "td1") for s in range(3) for law in ("ct", "hinf")]
     for record in runs:
         assert set(RUN_FIELDS) <= set(record)
-        assert record["worker"].startswith("tcp://") and record["wall_s"] > 0
+        assert record["worker"].startswith("tcp://") and record["wall_s"] > 0 and record["through"] == THROUGH_NODES
         assert record["params"] == sample_parameters(11, record["sample"], NOMINAL)
         assert (out / "bags" / f"s{record['sample']:04d}_{record['law']}_td1").is_dir()
     assert len({r["worker"] for r in runs}) == 2  # both workers ran some
     assert (out / "report.md").is_file() and "hinf" in (out / "report.md").read_text()
     # the same run in this process gives the same scores as on the cluster
     record = next(r for r in runs if r["sample"] == 1 and r["law"] == "ct")
-    alone = run_sweep_task(_run(1, "ct", "td1", seed=11))
+    alone = run_sweep_task(_run(1, "ct", "td1", seed=11, through=THROUGH_NODES))
     assert _scores(alone) == _scores(record)
     # the same command again runs nothing; another seed in the same folder is refused
-    again = run_sweep(_small(out, design_file, workers=2, bags=True), log=lambda m: None)
+    again = run_sweep(_small(out, design_file, workers=2, bags=True, through=THROUGH_NODES), log=lambda m: None)
     assert (again.ran, again.kept) == (0, 6) and load_results(out / "results.json")[1] == runs
     with pytest.raises(ValueError, match="another seed"):
         run_sweep(SweepOptions(output=out, samples=3, laws=("ct",), disturbances=("td1",), seed=12,
@@ -183,7 +244,8 @@ def test_a_small_sweep_on_a_local_cluster(local_sweep, design_file):
     # and so is another rig (the nominal plant the samples perturb), with the folder left as it was
     other_rig = "default" if header["identity"]["rig"] != "default" else "calibrated"
     with pytest.raises(ValueError, match="another nominal_plant_sha256, rig"):
-        run_sweep(replace(_small(out, design_file, workers=2, bags=True), rig=other_rig), log=lambda m: None)
+        run_sweep(replace(_small(out, design_file, workers=2, bags=True, through=THROUGH_NODES), rig=other_rig),
+                  log=lambda m: None)
     assert load_results(out / "results.json")[1] == runs
 
 
@@ -209,12 +271,16 @@ def test_the_same_sweep_on_a_scheduler_and_two_worker_processes(tmp_path, local_
             client.wait_for_workers(2, timeout=60)
             worker_addresses = set(client.scheduler_info(n_workers=-1)["workers"])
         out = tmp_path / "sweep"
-        outcome = run_sweep(_small(out, design_file, scheduler=address), log=lambda m: None)
+        outcome = run_sweep(_small(out, design_file, scheduler=address), log=lambda m: None)  # direct
         assert outcome.ran == 6 and not outcome.errors and outcome.workers == 2
         runs = load_results(out / "results.json")[1]
         assert {r["worker"] for r in runs} <= worker_addresses
+        # the direct path on another cluster gives the scores of the local sweep through the nodes
         local = {run_key(r): _scores(r) for r in load_results(local_sweep[0] / "results.json")[1]}
-        assert {run_key(r): _scores(r) for r in runs} == local  # same seed, other cluster: same scores
+        assert {run_key(r): _scores(r) for r in runs} == local
+        assert {r["through"] for r in runs} == {DIRECT}
+        checked = {r["law"] for r in runs if r["checked"]}
+        assert checked == {"ct", "hinf"}  # at least one run of each law went through the nodes too
     finally:
         for process in reversed(processes):
             os.killpg(process.pid, signal.SIGTERM)
@@ -227,7 +293,8 @@ def test_the_same_sweep_on_a_scheduler_and_two_worker_processes(tmp_path, local_
 
 def test_a_killed_sweep_resumes_without_running_finished_runs_again(tmp_path):
     out = tmp_path / "sweep"
-    command = [sys.executable, "-m", "uarm_control.cli.sweep", "--samples", "4", "--laws", "ct",
+    samples = 24  # direct runs (a third of a second each), so that the kill finds some done and some not
+    command = [sys.executable, "-m", "uarm_control.cli.sweep", "--samples", str(samples), "--laws", "ct",
                "--disturbances", "none", "--seed", "3", "--workers", "1", "--output", str(out),
                "--no-progress", "--no-report", "--dashboard-address", ":0"]
     first = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
@@ -235,7 +302,7 @@ def test_a_killed_sweep_resumes_without_running_finished_runs_again(tmp_path):
     deadline = time.monotonic() + 180
     try:
         while time.monotonic() < deadline:
-            if results.is_file() and 1 <= len(load_results(results)[1]) < 4:
+            if results.is_file() and 1 <= len(load_results(results)[1]) < samples:
                 break
             assert first.poll() is None, first.stdout.read().decode()
             time.sleep(0.05)
@@ -246,12 +313,12 @@ def test_a_killed_sweep_resumes_without_running_finished_runs_again(tmp_path):
         first.wait()
     time.sleep(1.0)
     before = load_results(results)[1]
-    assert 1 <= len(before) < 4
+    assert 1 <= len(before) < samples
     second = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert second.returncode == 0, second.stdout + second.stderr
-    assert f"{len(before)} already done, {4 - len(before)} to run" in second.stdout
+    assert f"{len(before)} already done, {samples - len(before)} to run" in second.stdout
     header, after = load_results(results)
-    assert sorted(run_key(r) for r in after) == [(s, "ct", "none") for s in range(4)]
+    assert sorted(run_key(r) for r in after) == [(s, "ct", "none") for s in range(samples)]
     kept = {run_key(r): r for r in after}
     assert all(kept[run_key(r)] == r for r in before)  # untouched, not run again
-    assert header["invocations"][-1]["ran"] == 4 - len(before)
+    assert header["invocations"][-1]["ran"] == samples - len(before)

@@ -36,6 +36,7 @@ from .laws.parameters import (
 from .laws.program import ControlProgram
 from .laws.session import ControlSession, Reply
 from .models.base import FloatArray
+from .scoring.bagdata import RunData
 from .sim.parameters import MODEL_PARAMETER, plant_parameter_defaults, rig_from
 from .sim.rig import RigSimulator
 
@@ -84,10 +85,11 @@ def build_experiment(parameters: ExperimentParameters) -> Experiment:
     return Experiment(sim, control_program_from(controller), gated_disturbance_from(disturbance, sim.joint_names))
 
 
-def run_without_ros(parameters: ExperimentParameters, duration: float | None = None) -> ExperimentRun:
+def run_without_ros(parameters: ExperimentParameters, duration: float | None = None, *,
+                    stop_on_fault: bool = False) -> ExperimentRun:
     """:func:`build_experiment` then :func:`run_loop`: the run the nodes make in lockstep, without ROS."""
     parts = build_experiment(parameters)
-    return run_loop(parts.sim, parts.program, parts.disturbance, duration)
+    return run_loop(parts.sim, parts.program, parts.disturbance, duration, stop_on_fault=stop_on_fault)
 
 
 @dataclass
@@ -109,14 +111,51 @@ class ExperimentRun:
         return np.degrees(self.final_targets - self.position[-1])
 
     final_targets: FloatArray = field(default_factory=lambda: np.zeros(3))
+    faulted: bool = False
+    """The experiment faulted (``run_loop(stop_on_fault=True)``: the rows end at the fault)."""
+    fault_reason: str = ""
+    """Why it faulted, as the law says."""
+    joint_names: tuple[str, ...] = ()
+    """The rig's joints, in the columns' order."""
+
+    @property
+    def stamps_ns(self) -> np.ndarray:
+        """Plant time of each row (ns), as the plant stamps its states."""
+        return np.rint(self.time * 1e9).astype(np.int64)
+
+    def run_data(self, name: str = "<ROS-free run>",
+                 custom_data: Mapping[str, str] | None = None) -> RunData:
+        """This run as the scoring functions take a bag (:class:`~uarm_control.scoring.RunData`):
+        the same grid, the references with the phase of the state they answer, the phase changes at
+        their state's stamp, the disturbance and the command (the law's torque is the effort here
+        only on an ideal drive, so ``command`` is left out). ``experiment_window`` and ``score_run``
+        then compute what they compute on the bag of the same run through the nodes."""
+        stamps = self.stamps_ns
+        has_reference = ~np.all(np.isnan(self.reference), axis=1)
+        phase = self.phase.tolist()
+        changes = [k for k in range(len(phase)) if k == 0 or phase[k] != phase[k - 1]]
+        return RunData(name, list(self.joint_names), stamps, self.position, self.effort, self.reference,
+                       phases=[(int(stamps[k]), int(phase[k])) for k in changes],
+                       custom_data=dict(custom_data or {}), velocity=self.velocity,
+                       disturbance_torque=self.disturbance,
+                       reference_phases=[(int(stamps[k]), int(phase[k])) for k in np.flatnonzero(has_reference)])
+
+    def truncated(self, rows: int) -> ExperimentRun:
+        """The first ``rows`` rows (a faulted run ends at its fault)."""
+        return ExperimentRun(self.time[:rows], self.position[:rows], self.velocity[:rows], self.effort[:rows],
+                             self.disturbance[:rows], self.phase[:rows], self.reference[:rows], self.brake_log,
+                             self.final_targets, self.faulted, self.fault_reason, self.joint_names)
 
 
 def run_loop(sim: RigSimulator, experiment: ControlProgram,
             disturbance: Callable[[float], ArrayLike] | None = None,
-            duration: float | None = None) -> ExperimentRun:
+            duration: float | None = None, *, stop_on_fault: bool = False) -> ExperimentRun:
     """Run ``experiment`` (the APA experiment or a tracking run) on ``sim`` from its current state
     for ``duration`` s of plant time (default: the schedule's ``final_time``); ``disturbance(t)``
-    gives the torque per joint."""
+    gives the torque per joint.
+
+    A fault of the experiment raises ``RuntimeError``; with ``stop_on_fault`` the run is returned
+    instead, its rows ending at the state the law faulted on and ``fault_reason`` set."""
     duration = experiment.schedule.final_time if duration is None else duration
     steps = round(duration / sim.period)
     n = sim.n
@@ -124,7 +163,7 @@ def run_loop(sim: RigSimulator, experiment: ControlProgram,
     run = ExperimentRun(np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n)), np.zeros((rows, n)),
                         np.zeros((rows, n)), np.zeros(rows, dtype=int), np.full((rows, n), np.nan),
                         final_targets=np.full(n, np.nan) if experiment.targets is None
-                        else np.array(experiment.targets))
+                        else np.array(experiment.targets), joint_names=tuple(sim.joint_names))
     session = ControlSession(experiment)  # autostart, hold_after_done: every state answered
     index = {joint: i for i, joint in enumerate(sim.joint_names)}
     no_disturbance = np.zeros(n)
@@ -155,5 +194,8 @@ def run_loop(sim: RigSimulator, experiment: ControlProgram,
         if k < rows - 1:
             m = sim.step(out.torque, tau_d)
         if out.phase == Phase.FAULT:
+            if stop_on_fault:
+                run.faulted, run.fault_reason = True, experiment.fault_reason
+                return run.truncated(k + 1)
             raise RuntimeError(f"the experiment faulted at t={m.time:.4f} s: {experiment.fault_reason}")
     return run

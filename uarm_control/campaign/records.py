@@ -30,7 +30,7 @@ __all__ = ["RUN_FIELDS", "FAILURE_KINDS", "TARGET", "TORQUE_LIMIT", "FAULT", "TA
 RESULTS_FILE = "results.json"
 
 RUN_FIELDS = ("sample", "law", "disturbance", "params", "E_tau", "L2_deg", "L2_sq_deg", "final_error_deg",
-              "failed", "failure", "worker", "wall_s")
+              "failed", "failure", "worker", "wall_s", "through")
 TARGET, TORQUE_LIMIT, FAULT = "target", "torque_limit", "fault"
 FAILURE_KINDS = (TARGET, TORQUE_LIMIT, FAULT)
 #: A run misses its target when a joint ends further than this from it (°), per joint: the seed's

@@ -20,6 +20,7 @@ from ..atomic import atomic_write_text
 from ..contract import APA_LAWS, COMPUTED_TORQUE, CONTROLLER_NODE, DISTURBANCE_NODE, SEED000_DISTURBANCE_PROFILES, UARM2
 from ..harness.config import DEFAULT_RIG, node_parameters, rig_plant_parameters
 from ..harness.machine import machine
+from ..harness.selfcheck import CHECK_EVERY, DIRECT, THROUGH, SelfCheckError, checked_keys
 from ..progress import ProgressBar
 from ..sim.parameters import plant_parameter_defaults
 from ..synthesis.design_file import design_file_text, design_to_dict, read_design_file
@@ -45,6 +46,10 @@ class SweepOptions:
     scheduler: str | None = None
     workers: int | None = None
     bags: bool = False
+    through: str = DIRECT
+    """``direct``: the ROS-free experiment, a seeded sample re-run through the nodes; ``nodes``: every run."""
+    check_every: int = CHECK_EVERY
+    """``direct``: one run in this many (at least one per law) is re-run through the nodes."""
     rig: str = DEFAULT_RIG
     config: Path | None = None
     design_file: str | None = None
@@ -92,14 +97,15 @@ def nominal_nodes(rig: str = DEFAULT_RIG, config: Path | None = None) -> tuple[d
 
 
 def sweep_run(seed: int, sample: int, law: str, disturbance: str,
-              nodes: tuple[dict[str, Any], dict[str, Any], dict[str, Any]], bag: str = "") -> SweepRun:
+              nodes: tuple[dict[str, Any], dict[str, Any], dict[str, Any]], bag: str = "",
+              through: str = DIRECT, check: bool = False) -> SweepRun:
     """The run of ``(sample, law, disturbance)`` of seed ``seed``: sample ``sample``'s true rig
     around ``nodes``' nominal one (:func:`nominal_nodes`), the nominal controller with ``law``."""
     nominal, controller, disturbance_node = nodes
     params = sample_parameters(seed, sample, nominal)
     return SweepRun(sample, law, disturbance, params, perturbed_plant(nominal, params),
                     {**controller, "law": law, "design_file": ""}, {**disturbance_node, "profile": disturbance},
-                    bag=bag)
+                    bag=bag, through=through, check=check)
 
 
 def _identity(options: SweepOptions, nominal: dict, controller: dict, disturbance: dict) -> dict[str, Any]:
@@ -139,11 +145,18 @@ def run_sweep(options: SweepOptions, log: Callable[[str], None] = print) -> Swee
     ------
     SweepMismatch
         ``options.output`` holds a sweep of another identity.
+    SelfCheckError
+        A direct run differs from the same run through the nodes (the sweep stops; what finished
+        before is kept).
     FileExistsError
         ``options.output`` is a non-empty folder that holds no sweep.
     """
     if options.samples < 0:
         raise ValueError(f"--samples must be >= 0, got {options.samples}")
+    if options.through not in THROUGH:
+        raise ValueError(f"--through must be one of {', '.join(THROUGH)}, got {options.through!r}")
+    if options.check_every < 1:
+        raise ValueError(f"--check-every must be >= 1 (1 checks every run), got {options.check_every}")
     t0 = time.perf_counter()
     out = options.output
     _check_output(out)
@@ -195,9 +208,15 @@ def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, pla
     """Run ``missing`` on the cluster, saving the results file after each arrival."""
     from .execution import RunError, open_cluster, run_on_cluster
     bags = (out / "bags").resolve()
+    checked = (checked_keys(missing, options.check_every, options.seed, law=lambda key: key[1])
+               if options.through == DIRECT else set())
     tasks = [sweep_run(options.seed, sample, law, disturbance, nodes,
-                       bag=str(bags / f"s{sample:04d}_{law}_{disturbance}") if options.bags else "")
+                       bag=str(bags / f"s{sample:04d}_{law}_{disturbance}") if options.bags else "",
+                       through=options.through, check=(sample, law, disturbance) in checked)
              for sample, law, disturbance in missing]
+    if checked:
+        log(f"self-check: {len(checked)} of the {len(missing)} direct runs also through the nodes "
+            f"(one in {options.check_every}, at least one per law; must agree bit for bit)")
     if design_text is None and any(law != COMPUTED_TORQUE for _, law, _ in missing):
         # before the cluster starts: the synthesis forks its solvers (synthesis.bounded), and a
         # process is forked only while it has no other threads
@@ -220,6 +239,9 @@ def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, pla
         for result in run_on_cluster(cluster, tasks, design_text or "",
                                      lambda run: run.law != COMPUTED_TORQUE):
             if isinstance(result, RunError):
+                if isinstance(result.cause, SelfCheckError):
+                    save_results(path, header, runs, plan)
+                    raise SelfCheckError(f"self-check failed, sweep stopped: {result.cause}") from result.cause
                 outcome.errors.append(str(result))
                 log(f"run error (not kept, retried by the same command): {result}")
                 bar.update(1, f"{len(outcome.errors)} errors")
@@ -241,6 +263,7 @@ def _invocation(options: SweepOptions, outcome: SweepOutcome, requested: int) ->
             "requested": requested, "kept": outcome.kept, "ran": outcome.ran, "errors": len(outcome.errors),
             "cluster_start_s": round(outcome.cluster_start_s, 3), "runs_wall_s": round(outcome.runs_wall_s, 3),
             "workers": outcome.workers, "scheduler": options.scheduler or "LocalCluster",
+            "through": options.through, "check_every": options.check_every if options.through == DIRECT else None,
             "samples": options.samples, "laws": list(options.laws), "disturbances": list(options.disturbances),
             "machine": machine()}
 

@@ -22,12 +22,11 @@ import numpy as np
 
 from .. import seed000
 from ..atomic import atomic_write_text
-from ..contract import COMPUTED_TORQUE, Phase
-from ..experiment import ExperimentParameters
-from ..harness.domain import private_domain
-from ..harness.inprocess import RunSpec, recorder_factory, run_experiment
-from ..scoring import load_run, score_run
-from ..scoring.bagdata import BagError, experiment_window
+from ..contract import COMPUTED_TORQUE
+from ..experiment import ExperimentParameters, ExperimentRun, run_without_ros
+from ..harness.selfcheck import DIRECT, THROUGH, NodesRun, check_agreement, through_nodes
+from ..scoring import score_run
+from ..scoring.bagdata import BagError, RunData, experiment_window
 from .records import FAULT, TARGET, TARGET_TOLERANCE_DEG, TORQUE_LIMIT
 
 __all__ = ["SweepRun", "run_sweep_task", "design_path", "judge"]
@@ -54,7 +53,11 @@ class SweepRun:
     disturbance_node: Mapping[str, Any]
     """The disturbance node's parameters (``profile`` set)."""
     bag: str = ""
-    """Where to keep the bag; ``""``: a temporary bag, deleted once scored."""
+    """Where to keep the bag (the run then goes through the nodes, recorded); ``""``: no bag kept."""
+    through: str = DIRECT
+    """:data:`~uarm_control.harness.selfcheck.DIRECT` (the ROS-free experiment) or ``NODES``."""
+    check: bool = False
+    """A direct run: run it through the nodes as well; the two must agree bit for bit."""
     stall_timeout: float = RUN_STALL_TIMEOUT
 
     @property
@@ -99,31 +102,63 @@ def judge(final_error_deg: list[float], effort: np.ndarray | None, torque_limit:
 _NO_SCORES = {"E_tau": None, "L2_deg": None, "L2_sq_deg": None}
 
 
-def _score(bag: Path, faulted: bool) -> tuple[dict[str, float | None], np.ndarray | None, np.ndarray | None]:
-    """Scores (:data:`_NO_SCORES` for a faulted run), the window's efforts and last position."""
-    try:
-        data = experiment_window(load_run(bag, need_phase=not faulted))
-    except BagError:
-        if not faulted:
-            raise
-        return dict(_NO_SCORES), None, None
+@dataclass
+class _Scored:
+    """What the record needs of a run, by either path."""
+
+    scores: dict[str, float | None]
+    effort: np.ndarray | None
+    last_position: np.ndarray
+    faulted: bool
+    fault_reason: str
+
+
+def _scored(window: RunData | None, faulted: bool, fault_reason: str, last_position: np.ndarray) -> _Scored:
+    """Scores of the experiment window (:data:`_NO_SCORES` for a faulted run), its efforts and last position."""
+    if window is None:
+        return _Scored(dict(_NO_SCORES), None, last_position, faulted, fault_reason)
     if faulted:
-        return dict(_NO_SCORES), data.effort, data.position[-1]
-    score = score_run(data)
-    return {"E_tau": score.E_tau, "L2_deg": score.L2_deg, "L2_sq_deg": score.L2_sq_deg}, data.effort, data.position[-1]
+        return _Scored(dict(_NO_SCORES), window.effort, window.position[-1], faulted, fault_reason)
+    score = score_run(window)
+    return _Scored({"E_tau": score.E_tau, "L2_deg": score.L2_deg, "L2_sq_deg": score.L2_sq_deg}, window.effort,
+                   window.position[-1], faulted, fault_reason)
+
+
+def _nodes_scored(nodes: NodesRun) -> _Scored:
+    return _scored(nodes.data, nodes.faulted, (nodes.outcome.fault_reason or "fault") if nodes.faulted else "",
+                   np.asarray(nodes.outcome.final_positions, dtype=float))
+
+
+def _direct_scored(bare: ExperimentRun, run: SweepRun) -> _Scored:
+    """The direct run scored as its bag would be: :func:`experiment_window` and :func:`score_run`
+    of its samples (a faulted run: its rows up to the fault)."""
+    data = bare.run_data(f"<ROS-free {run.label}>", {"controller": run.law, "disturbance": run.disturbance})
+    try:
+        window: RunData | None = experiment_window(data)
+    except BagError:
+        if not bare.faulted:
+            raise
+        window = None
+    return _scored(window, bare.faulted, (bare.fault_reason or "fault") if bare.faulted else "", bare.position[-1])
 
 
 def run_sweep_task(run: SweepRun, design_text: str = "") -> dict[str, Any]:
-    """Run, record, score and judge one run; returns its record (all fields but ``worker``).
+    """Run, score and judge one run; returns its record (all fields but ``worker``).
 
-    ``design_text`` is the design file's content (``""`` for ``ct``, which needs none).
+    ``design_text`` is the design file's content (``""`` for ``ct``, which needs none). A direct
+    run (``run.through``) is the ROS-free experiment; with ``run.check`` (or a bag to keep) it runs
+    through the nodes as well, recorded, and the two must agree bit for bit.
 
     Raises
     ------
     RuntimeError
         The run timed out or could not start (not a finding about the controller: the
         sweep does not keep it, so running the sweep again retries it).
+    SelfCheckError
+        The direct run and the same run through the nodes differ.
     """
+    if run.through not in THROUGH:
+        raise ValueError(f"{run.label}: through must be one of {THROUGH}, got {run.through!r}")
     with _RUN_LOCK:
         t0 = time.perf_counter()
         controller = dict(run.controller)
@@ -131,35 +166,31 @@ def run_sweep_task(run: SweepRun, design_text: str = "") -> dict[str, Any]:
             if not design_text:
                 raise ValueError(f"{run.label}: law {run.law!r} needs the design file's text")
             controller["design_file"] = str(design_path(design_text))
-        temporary = None
+        parameters = ExperimentParameters(plant=dict(run.plant), controller=controller,
+                                          disturbance=dict(run.disturbance_node))
+        bag = None
         if run.bag:
             bag = Path(run.bag)
             if bag.exists():  # a bag of a run killed before its record was kept
                 shutil.rmtree(bag)
             bag.parent.mkdir(parents=True, exist_ok=True)
+        direct = run.through == DIRECT
+        through_the_nodes = not direct or run.check or bag is not None
+        nodes = (through_nodes(parameters, controller=run.law, disturbance=run.disturbance, bag=bag,
+                               stall_timeout=run.stall_timeout) if through_the_nodes else None)
+        if direct:
+            bare = run_without_ros(parameters, stop_on_fault=True)
+            if nodes is not None:
+                check_agreement(run.label, bare, nodes)
+            result = _direct_scored(bare, run)
         else:
-            temporary = Path(tempfile.mkdtemp(prefix="uarm_sweep_"))
-            bag = temporary / "bag"
-        try:
-            parameters = ExperimentParameters(plant=dict(run.plant), controller=controller,
-                                              disturbance=dict(run.disturbance_node))
-            recorder = recorder_factory(bag, controller=run.law, disturbance=run.disturbance,
-                                        design_file=controller.get("design_file", ""))
-            with private_domain() as domain:
-                outcome = run_experiment(RunSpec(parameters, stall_timeout=run.stall_timeout), domain_id=domain,
-                                         extra_nodes=[recorder], quiet=True, raise_on_fault=False)
-            faulted = outcome.final_phase == Phase.FAULT
-            fault_reason = (outcome.fault_reason or "fault") if faulted else ""
-            scores, effort, last_position = _score(bag, faulted)
-            if last_position is None:
-                last_position = np.asarray(outcome.final_positions, dtype=float)
-            targets = [float(t) for t in controller["targets_deg"]]
-            final_error = seed000.final_error_deg(targets, last_position)
-            active = [c == "A" for c in str(run.plant["configuration"]).upper()]
-            reasons = judge(final_error, effort, list(run.plant["torque_limit"]), active, fault_reason)
-        finally:
-            if temporary is not None:
-                shutil.rmtree(temporary, ignore_errors=True)
+            assert nodes is not None
+            result = _nodes_scored(nodes)
+        targets = [float(t) for t in controller["targets_deg"]]
+        final_error = seed000.final_error_deg(targets, result.last_position)
+        active = [c == "A" for c in str(run.plant["configuration"]).upper()]
+        reasons = judge(final_error, result.effort, list(run.plant["torque_limit"]), active, result.fault_reason)
         return {"sample": run.sample, "law": run.law, "disturbance": run.disturbance, "params": dict(run.params),
-                **scores, "final_error_deg": final_error, "failed": bool(reasons), "failure": "; ".join(reasons),
-                "worker": "", "wall_s": round(time.perf_counter() - t0, 3), "domain": domain}
+                **result.scores, "final_error_deg": final_error, "failed": bool(reasons), "failure": "; ".join(reasons),
+                "worker": "", "wall_s": round(time.perf_counter() - t0, 3), "through": run.through,
+                "checked": direct and nodes is not None, "domain": None if nodes is None else nodes.domain}

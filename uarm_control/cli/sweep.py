@@ -1,10 +1,16 @@
 """``sweep``: the Monte-Carlo robustness campaign — every law on N perturbed rigs, on Dask distributed.
 
 For each sample i (a true rig drawn around the calibrated one from seed S and i alone:
-``docs/assumptions.md``, P1-P12), each law and each disturbance, one run through the nodes in
-lockstep exactly as the study runs them (the controllers keep the nominal model and design),
-scored (E_tau, L2) and judged (failed: a joint more than 0.5 deg (joints 1, 3) or 1.0 deg (joint 2)
-off its target, a torque limit hit, or a fault). One run is one Dask task on its own ROS domain.
+``docs/assumptions.md``, P1-P12), each law and each disturbance, one run (the controllers keep the
+nominal model and design), scored (E_tau, L2) and judged (failed: a joint more than 0.5 deg
+(joints 1, 3) or 1.0 deg (joint 2) off its target, a torque limit hit, or a fault). One run is one Dask task.
+
+--through direct (default): each run is the ROS-free experiment, scored from its arrays with the
+functions `score` uses on bags; a seeded sample (one in --check-every, at least one per law) is
+run again through the plant, disturbance, controller and recorder nodes in lockstep on a ROS domain
+of its own, and the two must agree bit for bit, else the sweep stops (exit 1). --through nodes:
+every run through the nodes exactly as the study runs them. Each record says which (`through`,
+`checked`).
 
 Writes ``DIR/results.json`` (one record per run, saved as each arrives), ``DIR/design.json``,
 ``DIR/report.md`` and ``DIR/figures/*.png`` (statistics, the seed's orderings with their
@@ -26,6 +32,7 @@ from ..campaign.records import SweepMismatch
 from ..campaign.sweep import SweepOptions, run_sweep
 from ..contract import APA_LAWS, SEED000_DISTURBANCE_PROFILES
 from ..harness.config import DEFAULT_RIG, RIGS
+from ..harness.selfcheck import CHECK_EVERY, DIRECT, THROUGH, SelfCheckError
 from .common import command
 
 __all__ = ["build_parser", "main"]
@@ -61,7 +68,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="address of a running Dask scheduler (default: a LocalCluster)")
     p.add_argument("--workers", type=_positive,
                    help="LocalCluster: worker processes (default: one per core); a scheduler: ignored")
-    p.add_argument("--bags", action="store_true", help="keep every run's bag in DIR/bags/")
+    p.add_argument("--through", choices=THROUGH, default=DIRECT,
+                   help="direct: the ROS-free experiment, a seeded sample re-run through the nodes, which must "
+                        "agree bit for bit; nodes: every run through the nodes (default: direct)")
+    p.add_argument("--check-every", type=_positive, default=CHECK_EVERY,
+                   help=f"--through direct: re-run one run in N through the nodes, at least one per law "
+                        f"(default: {CHECK_EVERY}; 1: every run)")
+    p.add_argument("--bags", action="store_true",
+                   help="keep every run's bag in DIR/bags/ (each run then also goes through the nodes, recorded)")
     p.add_argument("--rig", default=DEFAULT_RIG,
                    help=f"the nominal rig the samples are drawn around: {', '.join(RIGS)} or a plant params file "
                         f"(default: {DEFAULT_RIG})")
@@ -82,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     options = SweepOptions(output=args.output, samples=args.samples, laws=args.laws, disturbances=args.disturbances,
                            seed=args.seed, scheduler=args.scheduler, workers=args.workers, bags=args.bags,
+                           through=args.through, check_every=args.check_every,
                            rig=args.rig, config=args.config, design_file=args.design_file,
                            progress=not args.no_progress, report=not args.no_report,
                            dashboard_address=args.dashboard_address,
@@ -89,6 +104,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_writable(args.output, directory=True)
         outcome = run_sweep(options, log=lambda message: print(message, flush=True))
+    except SelfCheckError as error:
+        print(f"sweep: {error}", file=sys.stderr)
+        return 1
     except (SweepMismatch, FileExistsError, FileNotFoundError, ValueError, OSError) as error:
         print(f"sweep: {error}", file=sys.stderr)
         return 2

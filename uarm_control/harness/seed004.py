@@ -123,9 +123,7 @@ def run_method_direct(run: Seed004Run) -> tuple[dict[str, Any], RunData]:
     """The same run by the ROS-free experiment (no bag): its record and its samples."""
     t0 = time.perf_counter()
     bare = run_without_ros(run.parameters)
-    data = RunData(f"<ROS-free {run.method}>", list(FLEXIBLE_JOINT_JOINTS), np.round(bare.time * 1e9).astype(np.int64),
-                   bare.position, bare.effort, bare.reference, velocity=bare.velocity,
-                   disturbance_torque=bare.disturbance)
+    data = bare.run_data(f"<ROS-free {run.method}>")
     score = score_flexible_joint(data, split_s=SPLIT_S, stationary_window_s=STATIONARY_WINDOW_S)
     record = {"method": run.method, "problem": run.problem, "bag": None, "through": "ROS-free experiment",
               **score.record(), "steps": len(bare.time) - 1, "wall_time_s": round(time.perf_counter() - t0, 3)}
