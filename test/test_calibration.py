@@ -2,6 +2,7 @@
 recovery of hidden rig parameters from bags recorded through the nodes."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -10,6 +11,7 @@ import pytest
 import yaml
 
 from uarm_control.calibration.objective import noise_statistic, run_indexes
+from uarm_control.calibration.targets import table_cases
 from uarm_control.calibration.space import parse_fit
 from uarm_control.cli.calibrate import main as calibrate
 from uarm_control.experiment import ExperimentParameters, run_without_ros
@@ -224,6 +226,53 @@ def test_a_small_calibrate_tables_run_fits_tables_6_7_and_holds_table_8_out(tmp_
     run = run_without_ros(ExperimentParameters(plant=fitted))
     assert np.all(np.isfinite(run.position)) and sorted(p.name for p in out.parent.iterdir()) == ["report.json",
                                                                                                  "rig.yaml"]
+    # the direct path checked itself: at least one run of each law again through the nodes, to the bit
+    assert report["through"] == "direct" and report["self_check"]["agreed"] is True
+    assert {label.split("/")[0] for label in report["self_check"]["runs"]} == {"ct", "h2", "hinf", "h2hinf", "mu"}
+
+
+# -- the direct path and its self-check (issue 24) -------------------------------------------------
+def test_a_run_case_through_the_nodes_is_its_direct_run_bit_for_bit(design_file):
+    case = table_cases(str(design_file))[0][3]
+    assert case.law != "ct"  # a robust law: its controller state is part of what must agree
+    direct, nodes = case.run(BASE), dataclasses.replace(case, through="nodes").run(BASE)
+    for name in ("time", "position", "velocity", "effort", "disturbance", "phase", "final_error_deg"):
+        assert np.array_equal(getattr(nodes, name), getattr(direct, name)), name
+    assert np.array_equal(nodes.reference, direct.reference, equal_nan=True)
+    assert run_indexes(nodes) == run_indexes(direct)
+
+
+def test_calibrate_through_the_nodes_reruns_each_bag_through_them(hidden_bags, tmp_path):
+    """Only the delay asked for: it is measured, and the loss is one rerun of the bag, here through the nodes."""
+    out, report_path = tmp_path / "rig.yaml", tmp_path / "report.json"
+    assert calibrate(["--bags", hidden_bags[1], "--fit", "command_delay", "--output", str(out), "--json",
+                      str(report_path), "--through", "nodes", "--no-progress"]) == 0
+    report = json.loads(report_path.read_text())
+    assert report["through"] == "nodes" and "self_check" not in report
+    assert report["parameters"]["command_delay"]["fitted"] == HIDDEN["command_delay"]
+    direct = tmp_path / "direct.json"
+    assert calibrate(["--bags", hidden_bags[1], "--fit", "command_delay", "--output", str(tmp_path / "d.yaml"),
+                      "--json", str(direct), "--no-progress"]) == 0
+    assert json.loads(direct.read_text())["loss"] == report["loss"]  # the same rerun by either path
+
+
+def test_a_failed_self_check_stops_calibrate_and_writes_nothing(hidden_bags, tmp_path, monkeypatch, capsys):
+    """The direct runs of this process (the self-check's) are off by one ulp of one torque sample."""
+    import uarm_control.calibration.objective as objective
+
+    real = objective.run_without_ros
+
+    def off_by_one_ulp(parameters, **kwargs):
+        run = real(parameters, **kwargs)
+        run.effort[1000, 0] = np.nextafter(run.effort[1000, 0], -np.inf)
+        return run
+    monkeypatch.setattr(objective, "run_without_ros", off_by_one_ulp)
+    out, report_path = tmp_path / "rig.yaml", tmp_path / "report.json"
+    assert calibrate(["--bags", hidden_bags[1], "--fit", "command_delay", "--output", str(out), "--json",
+                      str(report_path), "--no-progress"]) == 1
+    assert "self-check failed, nothing written: ct/td1: the direct run and the same run through the nodes differ " \
+           "(effort differs first at t = 1.000 s)" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
 
 
 # -- physical structure and identifiability (issue 20) ---------------------------------------------

@@ -140,6 +140,24 @@ class ExperimentRun:
                        disturbance_torque=self.disturbance,
                        reference_phases=[(int(stamps[k]), int(phase[k])) for k in np.flatnonzero(has_reference)])
 
+    @classmethod
+    def from_run_data(cls, data: RunData, final_targets: ArrayLike | None = None) -> ExperimentRun:
+        """The rows of a run read from its bag (:func:`~uarm_control.scoring.load_run`), as this
+        loop gives them: time ``stamps_ns · 1e-9``, the phase of each row from the references'
+        ``phase=<n>`` (carried forward), the disturbance answers (0 where none was recorded)."""
+        n = data.position.shape[1]
+        said = dict(data.reference_phases)
+        phase, current = np.zeros(len(data.stamps_ns), dtype=int), 0
+        for k, stamp in enumerate(data.stamps_ns.tolist()):
+            current = said.get(stamp, current)
+            phase[k] = current
+        disturbance = (np.zeros_like(data.position) if data.disturbance_torque is None
+                       else np.nan_to_num(data.disturbance_torque, nan=0.0))
+        velocity = np.full_like(data.position, np.nan) if data.velocity is None else data.velocity
+        return cls(data.stamps_ns * 1e-9, data.position, velocity, data.effort, disturbance, phase, data.reference,
+                   final_targets=np.full(n, np.nan) if final_targets is None else np.asarray(final_targets, float),
+                   joint_names=tuple(data.joint_names))
+
     def truncated(self, rows: int) -> ExperimentRun:
         """The first ``rows`` rows (a faulted run ends at its fault)."""
         return ExperimentRun(self.time[:rows], self.position[:rows], self.velocity[:rows], self.effort[:rows],

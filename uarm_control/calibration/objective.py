@@ -18,7 +18,7 @@ A candidate whose run fails (a parameter that makes no rig, an emergency stop) g
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,10 +26,11 @@ import numpy as np
 
 from .. import seed000
 from ..experiment import ExperimentParameters, ExperimentRun, run_without_ros
+from ..harness.selfcheck import DIRECT, check_agreement, checked_keys, through_nodes
 from ..scoring.metrics import rms_error_deg, total_torque
 from .space import FitParameter
 
-__all__ = ["FAILED_LOSS", "RunCase", "run_indexes", "noise_statistic", "TableObjective", "BagTarget",
+__all__ = ["FAILED_LOSS", "RunCase", "self_check", "run_indexes", "noise_statistic", "TableObjective", "BagTarget",
            "BagObjective", "candidate_plant"]
 
 #: The loss of a candidate whose run fails.
@@ -46,10 +47,46 @@ class RunCase:
     disturbance: str
     controller: dict[str, Any]
     disturbance_parameters: dict[str, Any]
+    through: str = DIRECT
+    """``direct``: the ROS-free experiment; ``nodes``: the nodes in lockstep, recorded and read back."""
+
+    def parameters(self, plant: Mapping[str, Any]) -> ExperimentParameters:
+        """The three nodes' parameters of this run on the rig ``plant``."""
+        return ExperimentParameters(plant=dict(plant), controller=dict(self.controller),
+                                    disturbance=dict(self.disturbance_parameters))
 
     def run(self, plant: Mapping[str, Any]) -> ExperimentRun:
-        return run_without_ros(ExperimentParameters(plant=dict(plant), controller=dict(self.controller),
-                                                    disturbance=dict(self.disturbance_parameters)))
+        """The run on ``plant``; ``RuntimeError`` if the experiment faults (either path)."""
+        parameters = self.parameters(plant)
+        if self.through == DIRECT:
+            return run_without_ros(parameters)
+        nodes = through_nodes(parameters, controller=self.law, disturbance=self.disturbance)
+        if nodes.faulted or nodes.data is None:
+            raise RuntimeError(f"the experiment faulted through the nodes: {nodes.outcome.fault_reason}")
+        return ExperimentRun.from_run_data(nodes.data, np.radians(self.controller["targets_deg"]))
+
+
+def self_check(cases: Sequence[RunCase], plant: Mapping[str, Any], every: int, seed: int,
+               log: Callable[[str], None] = lambda message: None) -> list[str]:
+    """Re-run a seeded sample of the direct ``cases`` on ``plant`` (the fitted rig) through the nodes:
+    one in ``every`` and at least one per law (:func:`~uarm_control.harness.selfcheck.checked_keys`);
+    each must equal its direct run to the bit. Returns the labels checked.
+
+    Raises
+    ------
+    SelfCheckError
+        A run through the nodes differs from its direct run.
+    """
+    by_key = {(case.law, case.disturbance): case for case in cases if case.through == DIRECT}
+    chosen = sorted(checked_keys(list(by_key), every, seed, law=lambda key: key[0]))
+    for law, disturbance in chosen:
+        case = by_key[law, disturbance]
+        label = f"{law}/{disturbance}"
+        log(f"self-check: {label} through the nodes ...")
+        parameters = case.parameters(plant)
+        check_agreement(label, run_without_ros(parameters, stop_on_fault=True),
+                        through_nodes(parameters, controller=law, disturbance=disturbance))
+    return [f"{law}/{disturbance}" for law, disturbance in chosen]
 
 
 def run_indexes(run: ExperimentRun) -> tuple[float, float]:

@@ -9,12 +9,18 @@ a report: per parameter ``{fitted, start, bounds}``, the loss, per target ``{tar
 evaluations and wall time.
 
 ``--fit`` entries: ``NAME`` (a per-joint parameter then shares one value over its joints) or
-``NAME[j,k]`` (those joints share one value). Every run is the ROS-free experiment, bit-identical
-to the nodes in lockstep, in ``--workers`` processes.
+``NAME[j,k]`` (those joints share one value). Runs go in ``--workers`` processes.
+
+--through direct (default): every run is the ROS-free experiment; at the fitted rig, before
+anything is written, a seeded sample of the runs (one in --check-every, at least one per law) is
+run again through the plant, disturbance, controller and recorder nodes in lockstep and must agree
+bit for bit, else calibrate stops (exit 1) and writes nothing. --through nodes: every run of the
+fit through the nodes (about ten times slower; the same fit).
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import time
@@ -25,7 +31,14 @@ from .. import seed000
 from ..atomic import check_writable
 from ..calibration.delay import estimate_command_delay
 from ..calibration.fit import CONVERGED, FitOptions, FitResult
-from ..calibration.objective import L2_READINGS, BagObjective, TableObjective, mean_log_ratio_squared
+from ..calibration.objective import (
+    L2_READINGS,
+    BagObjective,
+    RunCase,
+    TableObjective,
+    mean_log_ratio_squared,
+    self_check,
+)
 from ..calibration.output import write_report, write_rig_file
 from ..calibration.procedure import AnalysisOptions, calibrate_rig
 from ..calibration.space import PHYSICAL_FIT, parse_fit
@@ -33,6 +46,7 @@ from ..calibration.targets import HELD_OUT_DISTURBANCES, bag_target, setpoint_ca
 from ..contract import PLANT_NODE
 from ..experiment import ExperimentParameters
 from ..harness.config import RIGS, rig_plant_parameters
+from ..harness.selfcheck import CHECK_EVERY, DIRECT, THROUGH, SelfCheckError
 from ..scoring import load_run
 from ..scoring.bagdata import BagError
 from .common import command
@@ -61,6 +75,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--l2-reading", default="deg2", choices=L2_READINGS,
                    help="tables: compare the printed L2 with our mean square in deg² (default) or our RMS in deg")
     p.add_argument("--workers", type=int, default=0, help="worker processes (default: one per CPU core)")
+    p.add_argument("--through", choices=THROUGH, default=DIRECT,
+                   help="direct: the ROS-free experiment, a seeded sample re-run through the nodes at the fitted "
+                        "rig, which must agree bit for bit; nodes: every run through the nodes (default: direct)")
+    p.add_argument("--check-every", type=_positive, default=CHECK_EVERY,
+                   help=f"--through direct: re-run one run in N through the nodes, at least one per law "
+                        f"(default: {CHECK_EVERY}; 1: every run)")
     p.add_argument("--max-evaluations", type=int, default=FitOptions.max_evaluations)
     p.add_argument("--time-limit", type=float, default=FitOptions.time_limit_s, help="wall seconds (default 540)")
     p.add_argument("--refine-evaluations", type=int, default=FitOptions.refine_evaluations,
@@ -80,6 +100,32 @@ def build_parser() -> argparse.ArgumentParser:
                    help="tables: leave out the seed's text (every run at its set-points) as a target")
     p.add_argument("--no-progress", action="store_true")
     return p
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _through(objective: BagObjective | TableObjective, held: list[RunCase], through: str) -> list[RunCase]:
+    """Every run of ``objective`` (and the ``held``-out cases) set to go ``through`` the nodes or
+    directly; returns the held-out cases so set."""
+    if isinstance(objective, TableObjective):
+        objective.cases = [dataclasses.replace(c, through=through) for c in objective.cases]
+        objective.setpoint_cases = [dataclasses.replace(c, through=through) for c in objective.setpoint_cases]
+    else:
+        objective.targets = [dataclasses.replace(t, case=dataclasses.replace(t.case, through=through))
+                             for t in objective.targets]
+    return [dataclasses.replace(c, through=through) for c in held]
+
+
+def _cases(objective: BagObjective | TableObjective, held: list[RunCase]) -> list[RunCase]:
+    """Every distinct run of the calibration (fitted, set-point and held-out)."""
+    if isinstance(objective, TableObjective):
+        return [*objective.cases, *objective.setpoint_cases, *held]
+    return [t.case for t in objective.targets]
 
 
 def _bounds(entries: list[str]) -> dict[str, tuple[float, float]]:
@@ -140,6 +186,7 @@ def main(argv: list[str] | None = None) -> int:
             measured = _measure_delay(args.bags, next(p for p in fit if p.name == "command_delay"), base)
             fit = [p for p in fit if p.name != "command_delay"]
         objective: BagObjective | TableObjective
+        held_cases: list[RunCase] = []
         if args.bags:
             targets = [bag_target(bag, args.design_file) for bag in args.bags]
             objective = BagObjective(base, fit, targets)
@@ -148,6 +195,7 @@ def main(argv: list[str] | None = None) -> int:
             fit_cases, held_cases = table_cases(design)
             objective = TableObjective(base, fit, fit_cases, table_targets(), args.l2_reading,
                                        [] if args.no_setpoint_targets else setpoint_cases(design))
+        held_cases = _through(objective, held_cases, args.through)
     except (ValueError, OSError, BagError) as error:
         print(f"calibrate: {error}", file=sys.stderr)
         return 2
@@ -176,6 +224,16 @@ def main(argv: list[str] | None = None) -> int:
         report.update(l2_reading=args.l2_reading, cells=cells, held_out=held, setpoints=setpoints,
                       fit_mean_abs_log_ratio=_mean_abs_log(cells), held_out_mean_abs_log_ratio=_mean_abs_log(held),
                       held_out_loss=mean_log_ratio_squared(held))
+    report["through"] = args.through
+    if args.through == DIRECT:
+        try:
+            checked = self_check(_cases(objective, held_cases), result.plant, args.check_every, args.seed, log)
+        except SelfCheckError as error:
+            print(f"calibrate: self-check failed, nothing written: {error}", file=sys.stderr)
+            return 1
+        report["self_check"] = {"every": args.check_every, "runs": checked, "agreed": True}
+        log(f"self-check: {len(checked)} runs through the nodes at the fitted rig agree bit for bit "
+            f"({', '.join(checked)})")
     report["wall_s"] = round(time.perf_counter() - t0, 3)
     fitted = ", ".join(f"{label} = {p['fitted']:.6g}" if "fitted" in p else f"{label} = {p['held']:.6g} (held)"
                        for label, p in result.parameters.items())
