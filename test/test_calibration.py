@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from uarm_control.calibration.objective import noise_statistic, run_indexes
-from uarm_control.calibration.targets import table_cases
 from uarm_control.calibration.space import parse_fit
+from uarm_control.calibration.targets import table_cases
 from uarm_control.cli.calibrate import main as calibrate
 from uarm_control.experiment import ExperimentParameters, run_without_ros
 from uarm_control.harness.config import experiment_parameters, rig_plant_parameters

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .contract import UARM2, Phase, parameter_defaults
+from .errors import UarmError
 from .laws.apa import ApaSchedule
 from .laws.disturbances import GatedDisturbance
 from .laws.parameters import (
@@ -40,7 +41,13 @@ from .scoring.bagdata import RunData
 from .sim.parameters import MODEL_PARAMETER, plant_parameter_defaults, rig_from
 from .sim.rig import RigSimulator
 
-__all__ = ["ExperimentParameters", "Experiment", "ExperimentRun", "build_experiment", "run_loop", "run_without_ros"]
+__all__ = ["ExperimentParameters", "Experiment", "ExperimentRun", "build_experiment", "run_loop", "run_without_ros",
+           "SelfCheckError"]
+
+
+class SelfCheckError(UarmError, RuntimeError):
+    """A run of this loop differs from the same run through the nodes (``harness.selfcheck``):
+    the loop no longer computes what the nodes compute."""
 
 
 @dataclass(frozen=True)

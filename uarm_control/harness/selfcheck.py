@@ -24,8 +24,7 @@ from typing import TYPE_CHECKING, TypeVar
 import numpy as np
 
 from ..contract import Phase
-from ..errors import UarmError
-from ..experiment import ExperimentParameters, ExperimentRun
+from ..experiment import ExperimentParameters, ExperimentRun, SelfCheckError
 from ..scoring.bagdata import RunData, experiment_window, load_run
 from .domain import private_domain
 
@@ -41,10 +40,6 @@ THROUGH = (DIRECT, NODES)
 K = TypeVar("K", bound=Hashable)
 #: Default share of the direct runs re-run through the nodes: one in this many.
 CHECK_EVERY = 20
-
-
-class SelfCheckError(UarmError, RuntimeError):
-    """A run of the direct path differs from the same run through the nodes."""
 
 
 def _uniform(seed: int, key: Hashable) -> float:
