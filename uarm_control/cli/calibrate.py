@@ -61,9 +61,10 @@ def build_parser() -> argparse.ArgumentParser:
     target = p.add_mutually_exclusive_group(required=True)
     target.add_argument("--bags", nargs="+", help="recorded runs (rosbag2 directories) to fit")
     target.add_argument("--tables", choices=("seed000",), help="fit to the seed's Tables 6-7 (Table 8 held out)")
-    p.add_argument("--fit", default=PHYSICAL_FIT,
-                   help="parameters that may be fitted, e.g. friction_coulomb[0,2],encoder_noise (default: one "
-                        f"per physical thing of the identical joint modules and the sensor: {PHYSICAL_FIT})")
+    p.add_argument("--fit", nargs="+", default=[PHYSICAL_FIT], metavar="A,B",
+                   help="parameters that may be fitted, a list as a,b or a b, e.g. friction_coulomb[0,2],"
+                        "encoder_noise (default: one per physical thing of the identical joint modules and the "
+                        f"sensor: {PHYSICAL_FIT})")
     p.add_argument("--output", required=True, type=Path, help="the fitted rig, a plant_sim params file")
     p.add_argument("--json", type=Path, help="the report")
     p.add_argument("--rig", default="default",
@@ -174,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     try:
         base = ExperimentParameters(plant=rig_plant_parameters(args.rig)).complete()[0]
-        fit = parse_fit(args.fit, base, _bounds(args.bounds))
+        fit = parse_fit(",".join(args.fit), base, _bounds(args.bounds))
         options = FitOptions(workers=args.workers, max_evaluations=args.max_evaluations,
                              time_limit_s=args.time_limit, seed=args.seed,
                              refine_evaluations=args.refine_evaluations, global_search=not args.local)

@@ -3,16 +3,17 @@ the package's own errors (:class:`~uarm_control.errors.UarmError`) that reaches 
 exit status 2."""
 from __future__ import annotations
 
+import argparse
 import functools
 import os
 import sys
-from collections.abc import Callable
-from typing import TypeVar
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
 
 from ..errors import UarmError
 from ..interrupts import INTERRUPTED
 
-__all__ = ["command", "USER_ERROR"]
+__all__ = ["command", "USER_ERROR", "add_list_argument"]
 
 _Main = TypeVar("_Main", bound=Callable[..., int | None])
 #: Exit status of a tool stopped by one of the package's errors (argparse's, for a bad option, too).
@@ -39,3 +40,54 @@ def command(main: _Main) -> _Main:
             print(f"{_prog(main)}: error: {type(error).__name__}: {error}", file=sys.stderr, flush=True)
             return USER_ERROR
     return run  # type: ignore[return-value]
+
+
+def _split(text: str) -> list[str]:
+    """``"a,b[0,2]"`` → ``["a", "b[0,2]"]``: commas outside brackets separate."""
+    parts, depth, current = [], 0, ""
+    for char in text:
+        depth += (char == "[") - (char == "]")
+        if char == "," and depth == 0:
+            parts.append(current)
+            current = ""
+        else:
+            current += char
+    return [p.strip() for p in [*parts, current] if p.strip()]
+
+
+class _ListAction(argparse.Action):
+    """A list option given as ``a,b``, as ``a b`` or both (``a,b c``); checked against ``allowed``."""
+
+    def __init__(self, *args: Any, allowed: Sequence[Any] | None = None, convert: Callable[[str], Any] = str,
+                 **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.allowed, self.convert = allowed, convert
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        items = []
+        for text in values:
+            for part in _split(str(text)):
+                try:
+                    item = self.convert(part)
+                except ValueError:
+                    parser.error(f"{option_string}: {part!r} is not a valid entry")
+                if self.allowed is not None and item not in self.allowed:
+                    parser.error(f"{option_string}: {part!r} is not one of {', '.join(map(str, self.allowed))} "
+                                 "(a list: a,b or a b)")
+                items.append(item)
+        if not items:
+            parser.error(f"{option_string}: give at least one entry")
+        setattr(namespace, self.dest, tuple(items))
+
+
+def add_list_argument(parser: argparse.ArgumentParser, flag: str, default: Sequence[Any], *,
+                      allowed: Sequence[Any] | None = None, convert: Callable[[str], Any] = str,
+                      help: str = "") -> None:
+    """``flag`` taking a list as ``a,b`` or ``a b`` (every command's lists: INTERFACES.md), stored
+    as a tuple; ``default`` and ``allowed`` stated in the help."""
+    shown = ",".join(map(str, default))
+    choices = f"; from {','.join(map(str, allowed))}" if allowed is not None else ""
+    parser.add_argument(flag, nargs="+", action=_ListAction, allowed=allowed, convert=convert,
+                        default=tuple(default), metavar="A,B",
+                        help=f"{help + '; ' if help else ''}a list as a,b or a b (default: {shown}{choices})")

@@ -24,7 +24,7 @@ from ..errors import UarmError
 from ..synthesis.options import DesignOptions
 from ..synthesis.pipeline import METHODS
 from ..synthesis.seeds import SEED_DESIGNS, DesignRequest
-from .common import command
+from .common import add_list_argument, command
 
 __all__ = ["main", "build_parser"]
 
@@ -39,8 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="000: the robust controllers of seed 000 (default); 001: the Chen-Lee-Feng cases; "
                         "004: the LMI controllers of the flexible joint")
     p.add_argument("--dt", type=float, default=1e-3, help="control period in s (default 1e-3)")
-    p.add_argument("--phases", type=int, nargs="+", default=[1, 2], choices=[1, 2])
-    p.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
+    add_list_argument(p, "--phases", (1, 2), allowed=(1, 2), convert=int)
+    add_list_argument(p, "--methods", tuple(METHODS), allowed=tuple(METHODS))
     p.add_argument("--figures", metavar="DIR", help="write PNG figures to DIR")
     p.add_argument("--report", metavar="MD", help="write the markdown report (docs/design.md)")
     p.add_argument("--kv-phase1", type=float, default=20.0,

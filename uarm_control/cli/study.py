@@ -37,7 +37,7 @@ from ..harness.config import DEFAULT_RIG, RIGS, rig_plant_parameters
 from ..harness.seed001 import run_seed001
 from ..harness.seed004 import run_seed004
 from ..harness.study import MARKER, StudyOptions, prepare_output, run_study
-from .common import command
+from .common import add_list_argument, command
 
 __all__ = ["build_parser", "main"]
 
@@ -53,9 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing output folder even if it is not a previous study's")
     p.add_argument("--design-file", help="reuse this design file instead of running the synthesis")
-    p.add_argument("--laws", nargs="+", default=list(APA_LAWS), choices=APA_LAWS)
-    p.add_argument("--disturbances", nargs="+", default=list(SEED000_DISTURBANCE_PROFILES),
-                   choices=SEED000_DISTURBANCE_PROFILES)
+    add_list_argument(p, "--laws", APA_LAWS, allowed=APA_LAWS)
+    add_list_argument(p, "--disturbances", SEED000_DISTURBANCE_PROFILES, allowed=SEED000_DISTURBANCE_PROFILES)
     p.add_argument("--storage", default="sqlite3", choices=("sqlite3", "mcap"))
     p.add_argument("--realtime", action="store_true",
                    help="separate processes in realtime mode instead of lockstep in this process")

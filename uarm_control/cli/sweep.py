@@ -33,19 +33,9 @@ from ..campaign.sweep import SweepOptions, run_sweep
 from ..contract import APA_LAWS, SEED000_DISTURBANCE_PROFILES
 from ..harness.config import DEFAULT_RIG, RIGS
 from ..harness.selfcheck import CHECK_EVERY, DIRECT, THROUGH, SelfCheckError
-from .common import command
+from .common import add_list_argument, command
 
 __all__ = ["build_parser", "main"]
-
-
-def _names(allowed: tuple[str, ...]):
-    def parse(text: str) -> tuple[str, ...]:
-        names = tuple(n.strip() for n in text.split(",") if n.strip())
-        bad = [n for n in names if n not in allowed]
-        if bad or not names:
-            raise argparse.ArgumentTypeError(f"{text!r}: choose from {','.join(allowed)} (comma separated)")
-        return names
-    return parse
 
 
 def _positive(text: str) -> int:
@@ -60,9 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="\n".join(__doc__.split("\n")[2:]))
     p.add_argument("--samples", type=int, default=100, help="perturbed rigs (default: 100)")
-    p.add_argument("--laws", type=_names(APA_LAWS), default=APA_LAWS, help=f"default: {','.join(APA_LAWS)}")
-    p.add_argument("--disturbances", type=_names(SEED000_DISTURBANCE_PROFILES), default=SEED000_DISTURBANCE_PROFILES,
-                   help=f"default: {','.join(SEED000_DISTURBANCE_PROFILES)}")
+    add_list_argument(p, "--laws", APA_LAWS, allowed=APA_LAWS)
+    add_list_argument(p, "--disturbances", SEED000_DISTURBANCE_PROFILES, allowed=SEED000_DISTURBANCE_PROFILES)
     p.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default: 0)")
     p.add_argument("--output", type=Path, default=Path("sweep"), help="output folder (default: sweep)")
     p.add_argument("--scheduler", help="address of a running Dask scheduler (default: a LocalCluster)")
