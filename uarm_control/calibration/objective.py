@@ -91,7 +91,7 @@ def self_check(cases: Sequence[RunCase], plant: Mapping[str, Any], every: int, s
 
 def run_indexes(run: ExperimentRun) -> tuple[float, float]:
     """``(E_τ, L2_deg)`` of a ROS-free run, with the quadrature the bags are scored with."""
-    stamps = np.rint(run.time * 1e9).astype(np.int64)
+    stamps = run.stamps_ns
     return total_torque(stamps, run.effort), rms_error_deg(stamps, run.position, run.reference)
 
 

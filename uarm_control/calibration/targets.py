@@ -11,6 +11,7 @@ from ..contract import (
     SEED000_DISTURBANCE_PROFILES,
 )
 from ..harness.config import experiment_parameters
+from ..harness.selfcheck import DIRECT
 from ..recording.metadata import read_custom_data
 from ..scoring import load_run, score_run
 from ..scoring.bagdata import BagError, experiment_window
@@ -27,22 +28,24 @@ HELD_OUT_DISTURBANCES = SEED000_DISTURBANCE_PROFILES[2:]
 DESIGN_FILE_KEY = "design_file"
 
 
-def _case(law: str, disturbance: str, design_file: str, config: Path | None) -> RunCase:
+def _case(law: str, disturbance: str, design_file: str, config: Path | None, through: str) -> RunCase:
     parameters = experiment_parameters(law, disturbance, design_file, config)
-    return RunCase(law, disturbance, dict(parameters.controller), dict(parameters.disturbance))
+    return RunCase(law, disturbance, dict(parameters.controller), dict(parameters.disturbance), through)
 
 
-def table_cases(design_file: str, config: Path | None = None) -> tuple[list[RunCase], list[RunCase]]:
-    """The runs behind the fitted cells (Tables 6–7) and the held-out ones (Table 8)."""
-    fit = [_case(law, disturbance, design_file, config) for disturbance in FIT_DISTURBANCES for law in TABLE_LAWS]
-    held = [_case(law, disturbance, design_file, config) for disturbance in HELD_OUT_DISTURBANCES for law in TABLE_LAWS]
+def table_cases(design_file: str, config: Path | None = None,
+                through: str = DIRECT) -> tuple[list[RunCase], list[RunCase]]:
+    """The runs behind the fitted cells (Tables 6–7) and the held-out ones (Table 8), each run
+    ``through`` the ROS-free experiment or the nodes."""
+    fit = [_case(law, d, design_file, config, through) for d in FIT_DISTURBANCES for law in TABLE_LAWS]
+    held = [_case(law, d, design_file, config, through) for d in HELD_OUT_DISTURBANCES for law in TABLE_LAWS]
     return fit, held
 
 
-def setpoint_cases(design_file: str, config: Path | None = None) -> list[RunCase]:
+def setpoint_cases(design_file: str, config: Path | None = None, through: str = DIRECT) -> list[RunCase]:
     """Every run of the study (computed torque and the four robust laws, each disturbance): the
     seed's text says each ends at its set-points (:data:`uarm_control.seed000.SETPOINT_TOLERANCE_DEG`)."""
-    return [_case(law, disturbance, design_file, config) for disturbance in SEED000_DISTURBANCE_PROFILES
+    return [_case(law, disturbance, design_file, config, through) for disturbance in SEED000_DISTURBANCE_PROFILES
             for law in (COMPUTED_TORQUE, *TABLE_LAWS)]
 
 
@@ -51,9 +54,11 @@ def table_targets() -> dict[tuple[str, str], tuple[float, float]]:
     return dict(seed000.TABLES_6_8)
 
 
-def bag_target(bag: Path | str, design_file: str | None = None, config: Path | None = None) -> BagTarget:
+def bag_target(bag: Path | str, design_file: str | None = None, config: Path | None = None,
+               through: str = DIRECT) -> BagTarget:
     """A recorded run as a target: its law and disturbance from the bag's labels, its design file
-    from ``design_file`` or the bag's ``custom_data``, the node parameters from the params files.
+    from ``design_file`` or the bag's ``custom_data``, the node parameters from the params files;
+    rerun ``through`` the ROS-free experiment or the nodes.
 
     Raises
     ------
@@ -73,5 +78,5 @@ def bag_target(bag: Path | str, design_file: str | None = None, config: Path | N
         raise BagError(f"{bag}: design file {design} does not exist")
     run = experiment_window(load_run(bag))
     score = score_run(run)
-    return BagTarget(str(bag), _case(law, disturbance, design, config), run.position, run.effort,
+    return BagTarget(str(bag), _case(law, disturbance, design, config, through), run.position, run.effort,
                      indexes=(score.E_tau, score.L2_deg))

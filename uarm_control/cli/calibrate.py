@@ -20,7 +20,6 @@ fit through the nodes (about ten times slower; the same fit).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import sys
 import time
@@ -46,10 +45,10 @@ from ..calibration.targets import HELD_OUT_DISTURBANCES, bag_target, setpoint_ca
 from ..contract import PLANT_NODE
 from ..experiment import ExperimentParameters
 from ..harness.config import RIGS, rig_plant_parameters
-from ..harness.selfcheck import CHECK_EVERY, DIRECT, THROUGH, SelfCheckError
+from ..harness.selfcheck import DIRECT, SelfCheckError
 from ..scoring import load_run
 from ..scoring.bagdata import BagError
-from .common import command
+from .common import add_through_arguments, command
 
 __all__ = ["build_parser", "main"]
 
@@ -76,12 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--l2-reading", default="deg2", choices=L2_READINGS,
                    help="tables: compare the printed L2 with our mean square in deg² (default) or our RMS in deg")
     p.add_argument("--workers", type=int, default=0, help="worker processes (default: one per CPU core)")
-    p.add_argument("--through", choices=THROUGH, default=DIRECT,
-                   help="direct: the ROS-free experiment, a seeded sample re-run through the nodes at the fitted "
-                        "rig, which must agree bit for bit; nodes: every run through the nodes (default: direct)")
-    p.add_argument("--check-every", type=_positive, default=CHECK_EVERY,
-                   help=f"--through direct: re-run one run in N through the nodes, at least one per law "
-                        f"(default: {CHECK_EVERY}; 1: every run)")
+    add_through_arguments(p, "at the fitted rig")
     p.add_argument("--max-evaluations", type=int, default=FitOptions.max_evaluations)
     p.add_argument("--time-limit", type=float, default=FitOptions.time_limit_s, help="wall seconds (default 540)")
     p.add_argument("--refine-evaluations", type=int, default=FitOptions.refine_evaluations,
@@ -101,25 +95,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="tables: leave out the seed's text (every run at its set-points) as a target")
     p.add_argument("--no-progress", action="store_true")
     return p
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _through(objective: BagObjective | TableObjective, held: list[RunCase], through: str) -> list[RunCase]:
-    """Every run of ``objective`` (and the ``held``-out cases) set to go ``through`` the nodes or
-    directly; returns the held-out cases so set."""
-    if isinstance(objective, TableObjective):
-        objective.cases = [dataclasses.replace(c, through=through) for c in objective.cases]
-        objective.setpoint_cases = [dataclasses.replace(c, through=through) for c in objective.setpoint_cases]
-    else:
-        objective.targets = [dataclasses.replace(t, case=dataclasses.replace(t.case, through=through))
-                             for t in objective.targets]
-    return [dataclasses.replace(c, through=through) for c in held]
 
 
 def _cases(objective: BagObjective | TableObjective, held: list[RunCase]) -> list[RunCase]:
@@ -189,14 +164,13 @@ def main(argv: list[str] | None = None) -> int:
         objective: BagObjective | TableObjective
         held_cases: list[RunCase] = []
         if args.bags:
-            targets = [bag_target(bag, args.design_file) for bag in args.bags]
+            targets = [bag_target(bag, args.design_file, through=args.through) for bag in args.bags]
             objective = BagObjective(base, fit, targets)
         else:
             design = _design_file(args, log)
-            fit_cases, held_cases = table_cases(design)
+            fit_cases, held_cases = table_cases(design, through=args.through)
             objective = TableObjective(base, fit, fit_cases, table_targets(), args.l2_reading,
-                                       [] if args.no_setpoint_targets else setpoint_cases(design))
-        held_cases = _through(objective, held_cases, args.through)
+                                       [] if args.no_setpoint_targets else setpoint_cases(design, through=args.through))
     except (ValueError, OSError, BagError) as error:
         print(f"calibrate: {error}", file=sys.stderr)
         return 2

@@ -13,7 +13,7 @@ from typing import Any, TypeVar
 from ..errors import UarmError
 from ..interrupts import INTERRUPTED
 
-__all__ = ["command", "USER_ERROR", "add_list_argument"]
+__all__ = ["command", "USER_ERROR", "add_list_argument", "add_through_arguments", "positive_int"]
 
 _Main = TypeVar("_Main", bound=Callable[..., int | None])
 #: Exit status of a tool stopped by one of the package's errors (argparse's, for a bad option, too).
@@ -91,3 +91,24 @@ def add_list_argument(parser: argparse.ArgumentParser, flag: str, default: Seque
     parser.add_argument(flag, nargs="+", action=_ListAction, allowed=allowed, convert=convert,
                         default=tuple(default), metavar="A,B",
                         help=f"{help + '; ' if help else ''}a list as a,b or a b (default: {shown}{choices})")
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def add_through_arguments(parser: argparse.ArgumentParser, where: str = "") -> None:
+    """``--through direct|nodes`` and ``--check-every N`` (``sweep``, ``calibrate``: INTERFACES.md);
+    ``where`` says when the self-check runs."""
+    from ..harness.selfcheck import CHECK_EVERY, DIRECT, THROUGH
+    at = f" {where}" if where else ""
+    parser.add_argument("--through", choices=THROUGH, default=DIRECT,
+                        help=f"direct: the ROS-free experiment, a seeded sample re-run through the nodes{at}, which "
+                             "must agree bit for bit; nodes: every run through the nodes (default: direct)")
+    parser.add_argument("--check-every", type=positive_int, default=CHECK_EVERY,
+                        help=f"--through direct: re-run one run in N through the nodes, at least one per law "
+                             f"(default: {CHECK_EVERY}; 1: every run)")

@@ -32,17 +32,10 @@ from ..campaign.records import SweepMismatch
 from ..campaign.sweep import SweepOptions, run_sweep
 from ..contract import APA_LAWS, SEED000_DISTURBANCE_PROFILES
 from ..harness.config import DEFAULT_RIG, RIGS
-from ..harness.selfcheck import CHECK_EVERY, DIRECT, THROUGH, SelfCheckError
-from .common import add_list_argument, command
+from ..harness.selfcheck import SelfCheckError
+from .common import add_list_argument, add_through_arguments, command, positive_int
 
 __all__ = ["build_parser", "main"]
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,14 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default: 0)")
     p.add_argument("--output", type=Path, default=Path("sweep"), help="output folder (default: sweep)")
     p.add_argument("--scheduler", help="address of a running Dask scheduler (default: a LocalCluster)")
-    p.add_argument("--workers", type=_positive,
+    p.add_argument("--workers", type=positive_int,
                    help="LocalCluster: worker processes (default: one per core); a scheduler: ignored")
-    p.add_argument("--through", choices=THROUGH, default=DIRECT,
-                   help="direct: the ROS-free experiment, a seeded sample re-run through the nodes, which must "
-                        "agree bit for bit; nodes: every run through the nodes (default: direct)")
-    p.add_argument("--check-every", type=_positive, default=CHECK_EVERY,
-                   help=f"--through direct: re-run one run in N through the nodes, at least one per law "
-                        f"(default: {CHECK_EVERY}; 1: every run)")
+    add_through_arguments(p)
     p.add_argument("--bags", action="store_true",
                    help="keep every run's bag in DIR/bags/ (each run then also goes through the nodes, recorded)")
     p.add_argument("--rig", default=DEFAULT_RIG,
