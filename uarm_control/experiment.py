@@ -24,9 +24,11 @@ from typing import Any, cast
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import kernels
 from .contract import UARM2, Phase, parameter_defaults
 from .errors import UarmError
-from .laws.apa import ApaSchedule
+from .fused_loop import FusedLoop, fused_unavailable
+from .laws.apa import ApaProgram, ApaSchedule
 from .laws.disturbances import GatedDisturbance
 from .laws.parameters import (
     CONTROLLER_PARAMETERS,
@@ -93,10 +95,11 @@ def build_experiment(parameters: ExperimentParameters) -> Experiment:
 
 
 def run_without_ros(parameters: ExperimentParameters, duration: float | None = None, *,
-                    stop_on_fault: bool = False) -> ExperimentRun:
+                    stop_on_fault: bool = False, kernel: str = kernels.AUTO) -> ExperimentRun:
     """:func:`build_experiment` then :func:`run_loop`: the run the nodes make in lockstep, without ROS."""
     parts = build_experiment(parameters)
-    return run_loop(parts.sim, parts.program, parts.disturbance, duration, stop_on_fault=stop_on_fault)
+    return run_loop(parts.sim, parts.program, parts.disturbance, duration, stop_on_fault=stop_on_fault,
+                    kernel=kernel)
 
 
 @dataclass
@@ -174,13 +177,18 @@ class ExperimentRun:
 
 def run_loop(sim: RigSimulator, experiment: ControlProgram,
             disturbance: Callable[[float], ArrayLike] | None = None,
-            duration: float | None = None, *, stop_on_fault: bool = False) -> ExperimentRun:
+            duration: float | None = None, *, stop_on_fault: bool = False,
+            kernel: str = kernels.AUTO) -> ExperimentRun:
     """Run ``experiment`` (the APA experiment or a tracking run) on ``sim`` from its current state
     for ``duration`` s of plant time (default: the schedule's ``final_time``); ``disturbance(t)``
     gives the torque per joint.
 
     A fault of the experiment raises ``RuntimeError``; with ``stop_on_fault`` the run is returned
-    instead, its rows ending at the state the law faulted on and ``fault_reason`` set."""
+    instead, its rows ending at the state the law faulted on and ``fault_reason`` set.
+
+    ``kernel``: ``auto`` runs the quiet periods in the fused loop (:mod:`uarm_control.fused_loop`)
+    where the run allows it, ``compiled`` requires it (``ValueError`` saying why not), ``python``
+    runs every period here, the reference. The results are the same to the bit."""
     duration = experiment.schedule.final_time if duration is None else duration
     steps = round(duration / sim.period)
     n = sim.n
@@ -192,8 +200,15 @@ def run_loop(sim: RigSimulator, experiment: ControlProgram,
     session = ControlSession(experiment)  # autostart, hold_after_done: every state answered
     index = {joint: i for i, joint in enumerate(sim.joint_names)}
     no_disturbance = np.zeros(n)
+    fused = _fused(sim, experiment, disturbance, run, kernel)
     m = sim.measurement()
-    for k in range(rows):
+    k = 0
+    while k < rows:
+        if fused is not None:
+            end = fused.run(k, session)
+            if end > k:  # rows k .. end - 1 run compiled: the next is the reference's
+                k, m = end, sim.measurement()
+                continue
         if session.unanswered:
             for joint, engage in list(session.unanswered.items()):
                 if sim.brake_state(index[joint]) == engage:
@@ -223,4 +238,21 @@ def run_loop(sim: RigSimulator, experiment: ControlProgram,
                 run.faulted, run.fault_reason = True, experiment.fault_reason
                 return run.truncated(k + 1)
             raise RuntimeError(f"the experiment faulted at t={m.time:.4f} s: {experiment.fault_reason}")
+        k += 1
     return run
+
+
+def _fused(sim: RigSimulator, program: ControlProgram, disturbance: Callable[[float], ArrayLike] | None,
+           run: ExperimentRun, kernel: str) -> FusedLoop | None:
+    """The fused loop of this run: ``compiled`` needs it (``ValueError`` saying why not), ``auto``
+    takes it where it can, ``python`` never."""
+    if kernels.resolve_kernel(kernel) == kernels.PYTHON:
+        return None
+    reason = fused_unavailable(sim, program, disturbance)
+    if reason:
+        if kernel == kernels.COMPILED:
+            raise ValueError(f"the fused loop cannot run this experiment: {reason}")
+        return None
+    assert isinstance(program, ApaProgram) and (disturbance is None or isinstance(disturbance, GatedDisturbance))
+    return FusedLoop(sim, program, disturbance, (run.time, run.position, run.velocity, run.effort, run.disturbance,
+                                                 run.phase, run.reference))

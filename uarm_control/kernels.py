@@ -14,10 +14,13 @@ this file, in ``__pycache__``, and later processes load it instead of compiling 
   UArm II's two cases of the APA experiment (one active joint driving one passive one; active
   joints only);
 * :func:`state_space_step` — one sample ``u = C x + D y``, ``x ← A x + B y`` of a discrete
-  controller.
+  controller;
+* :func:`apa_segment` — the three above fused with the APA stage's references and the drive: a
+  stretch of quiet rows of :func:`uarm_control.experiment.run_loop` in one call
+  (:mod:`uarm_control.fused_loop` says which rows).
 
-Everything with events stays in Python (brake events, the emergency stop, the noise generator,
-the drive's delay line): the kernels take the state and return it. This module imports nothing
+Everything with events stays in Python (brake events, the emergency stop, the noise generator's
+refills, the APA stage changes): the kernels take the state and return it. This module imports nothing
 of the package, so every kernel lives in one file and numba's cache, which is keyed on this
 file's time stamp and size, is invalidated as a whole when it changes.
 
@@ -39,7 +42,7 @@ else:
     IMPORT_ERROR = ""
 
 __all__ = ["AVAILABLE", "IMPORT_ERROR", "KERNELS", "resolve_kernel", "rig_period", "computed_torque_3r",
-           "state_space_step", "warm_up"]
+           "state_space_step", "apa_segment", "warm_up"]
 
 #: Whether numba imported (the kernels are compiled).
 AVAILABLE = numba is not None
@@ -506,6 +509,183 @@ def state_space_step(A, B, C, D, x, y, u):
     x[:] = x_new
 
 
+
+# -- the fused experiment loop -----------------------------------------------------------------------
+#: ``apa_segment`` laws: phase 1 (joint 1 drives passive joint 2, robust term on joint 2's error);
+#: joint 1 alone while joint 3's release is confirmed; phase 2 (joints 1 and 3, robust term on both).
+LAW_PHASE1, LAW_JOINT1, LAW_PHASE2 = 0, 1, 2
+#: ``apa_segment`` outcomes: every row up to ``k1`` run; or the row returned must be run by the
+#: Python loop (its law or the rig failed there: nothing of that row was kept).
+SEGMENT_DONE, SEGMENT_HANDOFF = 0, 1
+#: Layout of a quintic in ``apa_segment``'s ``traj`` rows: t0, t1, then c0..c5 (one joint).
+Q_T0, Q_T1, Q_C = 0, 1, 2
+
+
+@_jit
+def _quintic(c, t, out):
+    """``QuinticSegment.evaluate(t)`` of one joint (row ``c``: t0, t1, c0..c5): ``out = (q, q̇)``,
+    the reference's expressions in the reference's order."""
+    t0, t1 = c[Q_T0], c[Q_T1]
+    T = t1 - t0
+    c0, c1, c2, c3, c4, c5 = c[Q_C], c[Q_C + 1], c[Q_C + 2], c[Q_C + 3], c[Q_C + 4], c[Q_C + 5]
+    if t <= t0:
+        out[0] = c0
+        out[1] = c1 / T
+    elif t >= t1:
+        out[0] = 0.0 + c0 + c1 + c2 + c3 + c4 + c5  # sum() from 0
+        out[1] = 0.0
+    else:
+        s = (t - t0) / T
+        out[0] = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+        out[1] = (c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))) / T
+
+
+@_jit
+def _reference(c, t, T, out):
+    """``ApaProgram._reference``: ``out = (q_d(t), q̇_d(t), (q̇_d(t + T) − q̇_d(t)) / T)``."""
+    now, ahead = np.empty(2), np.empty(2)
+    _quintic(c, t, now)
+    _quintic(c, t + T, ahead)
+    out[0] = now[0]
+    out[1] = now[1]
+    out[2] = (ahead[1] - now[1]) / T
+
+
+@_jit
+def _stage_law(law, t, T, traj, q, y, r0, r1, ref):
+    """The references of row time ``t`` (``r0``, ``r1``: q_d, q̇_d, mean q̈_d of each quintic),
+    packed as :func:`computed_torque_3r` takes them (``ref``), and the robust controller's input
+    ``y = e = q_d − q`` of the controlled joints."""
+    _reference(traj[0], t, T, r0)
+    if law == LAW_PHASE1:  # joint 2, driven through joint 1
+        ref[0], ref[1], ref[2] = r0[0], r0[1], r0[2]
+        y[0] = r0[0] - q[1]
+        return
+    _reference(traj[1], t, T, r1)
+    if law == LAW_JOINT1:  # joint 1 alone (joint 3's reference is held)
+        ref[0], ref[1], ref[2] = r0[0], r0[1], r0[2]
+    else:  # joints 1 and 3
+        ref[0], ref[1], ref[2], ref[3], ref[4], ref[5] = r0[0], r1[0], r0[1], r1[1], r0[2], r1[2]
+        y[0] = r0[0] - q[0]
+        y[1] = r1[0] - q[2]
+
+
+@_jit
+def _drive(command, disturbance, motor_input, dz, enabled, limit, dl, head, u):
+    """``sim.actuator.target_torque`` into the rig's inputs ``u``: the command through the delay
+    line ``dl`` (a ring at ``head``; ``command`` then holds the delayed one, which is what the ring
+    gets back if the period fails), the disturbance at the amplifier (``motor_input``) or as a
+    torque of its own, the deadzone, the motors ``enabled`` and the saturation ``min(max(c, −l), l)``."""
+    if dl.shape[0]:
+        for i in range(3):
+            delayed = dl[head, i]
+            dl[head, i] = command[i]
+            command[i] = delayed
+    for i in range(3):
+        c = command[i] + disturbance[i] if motor_input else command[i]
+        w = dz[i]
+        if w > 0.0:
+            if c > w:
+                c = c - w
+            elif c < -w:
+                c = c + w
+            else:
+                c = 0.0
+        c = c * enabled[i]
+        lo = -limit[i]
+        m = lo if lo > c else c
+        u[U_TARGET + i] = limit[i] if limit[i] < m else m
+    if not motor_input:
+        for i in range(3):
+            u[U_EXTERNAL + i] = disturbance[i]
+        u[U_HAS_EXTERNAL] = 1.0
+    else:
+        u[U_HAS_EXTERNAL] = 0.0
+
+
+@_jit
+def apa_segment(k0, k1, si0, period_ns, T, law, phase, traj, kc, gains, floor, has_v, A, B, C, D, x,
+                s, u, p, held, noise, row0, noisy, nsub, limit, dz, enabled, motor_input, dl, head, dist,
+                out_time, out_pos, out_vel, out_eff, out_dist, out_phase, out_ref):
+    """Rows ``k0 .. k1 − 1`` of :func:`uarm_control.experiment.run_loop` in one stage of the APA
+    experiment, where nothing but the law's arithmetic happens: no brake request, confirmation,
+    stage change or brake event. Per row, in the reference loop's order: the references
+    (:func:`_stage_law`, ``traj``: the stage's quintics), the robust term ``v = −(C x + D e)``
+    (``x`` advanced in place), :func:`computed_torque_3r`, the drive (:func:`_drive`; ``dl`` the
+    delay line as a ring from ``head``, ``dist`` the disturbance of every row), one
+    :func:`rig_period` (``noise`` rows from ``row0``), then the row the law answered written to
+    the ``out_*`` arrays.
+
+    Returns ``(k, head, guards, outcome)``: the first row not run, the ring's head, the coupling
+    guard's activations and ``SEGMENT_DONE`` or ``SEGMENT_HANDOFF`` (row ``k`` left untouched —
+    a non-finite torque or disturbance, a singular coupling, a failed rig period — for the Python
+    loop, which raises or stops the rig as the reference does).
+    """
+    nc = 2 if law == LAW_PHASE2 else 1
+    q, qd, r0, r1 = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    ref, out, command = np.empty(6), np.empty(8), np.empty(3)
+    y, uk, v = np.zeros(2), np.zeros(2), np.zeros(2)
+    saved_s, saved_u, saved_x = np.empty(s.size), np.empty(u.size), np.empty(x.size)
+    active = np.array([0, 2], dtype=np.int64) if law == LAW_PHASE2 else np.array([0], dtype=np.int64)
+    passive = np.array([1], dtype=np.int64) if law == LAW_PHASE1 else np.zeros(0, dtype=np.int64)
+    case = CT_ONE_PASSIVE if law == LAW_PHASE1 else CT_ACTIVE
+    depth = dl.shape[0]
+    constant = p[P_CONSTANT] != 0.0
+    guards = 0
+    for k in range(k0, k1):
+        t = (si0 + (k - k0)) * period_ns * 1e-9
+        for i in range(3):
+            q[i] = s[S_POS + i]
+            qd[i] = s[S_VEL + i]
+        _stage_law(law, t, T, traj, q, y, r0, r1, ref)
+        if has_v:
+            saved_x[:] = x
+            state_space_step(A, B, C, D, x, y[:nc], uk[:nc])
+            for c in range(nc):
+                v[c] = -uk[c]
+        finite = computed_torque_3r(kc, q, qd, case, active, passive, ref, gains, v[:nc], has_v, floor, out)
+        for i in range(3):
+            command[i] = out[i]
+            finite = finite and math.isfinite(out[i]) and math.isfinite(dist[k, i])
+        if not finite:  # a singular coupling, a non-finite torque or disturbance: the reference's row
+            if has_v:
+                x[:] = saved_x
+            return k, head, guards, SEGMENT_HANDOFF
+        saved_s[:] = s
+        saved_u[:] = u
+        _drive(command, dist[k], motor_input, dz, enabled, limit, dl, head, u)
+        if not constant:
+            for i in range(3):
+                s[S_APPLIED + i] = 0.0
+        status = rig_period(s, u, p, held, noise, row0 + (k - k0) if noisy else 0, nsub, INTEGRATE | SENSE | CHECK)
+        if status != OK:  # undo the row; the reference runs it (and stops the rig)
+            s[:] = saved_s
+            u[:] = saved_u
+            if has_v:
+                x[:] = saved_x
+            if depth:
+                for i in range(3):
+                    dl[head, i] = command[i]
+            return k, head, guards, SEGMENT_HANDOFF
+        if depth:
+            head = head + 1 if head + 1 < depth else 0
+        for i in range(3):
+            s[S_APPLIED + i] = u[U_TARGET + i] if constant else s[S_APPLIED + i] / nsub
+        guards += 1 if out[3 + 2 * nc] != 0.0 else 0
+        out_time[k] = t
+        for i in range(3):
+            out_pos[k, i] = q[i]
+            out_vel[k, i] = qd[i]
+            out_eff[k, i] = saved_s[S_APPLIED + i]
+            out_dist[k, i] = dist[k, i]
+        out_phase[k] = phase
+        if law == LAW_PHASE1:
+            out_ref[k, 1] = r0[0]
+        else:
+            out_ref[k, 0] = r0[0]
+            out_ref[k, 2] = r1[0]
+    return k1, head, guards, SEGMENT_DONE
+
 _warm = False
 
 
@@ -526,4 +706,10 @@ def warm_up() -> None:
                        np.zeros(6), np.ones(4), np.zeros(2), True, 0.0, np.zeros(8))
     state_space_step(np.eye(2), np.ones((2, 2)), np.ones((2, 2)), np.ones((2, 2)), np.zeros(2), np.ones(2),
                      np.zeros(2))
+    z2, z1 = np.zeros((0, 0)), np.zeros(0)
+    apa_segment(0, 0, 0, 1, 1e-3, LAW_PHASE1, 1, np.zeros((1, 8)), k, np.ones(2), 0.0, False, z2, z2, z2, z2, z1,
+                np.zeros(S_SIZE), np.zeros(U_SIZE), p, np.zeros(3, dtype=np.bool_), np.zeros((1, 3)), 0, False, 1,
+                np.ones(3), np.zeros(3), np.ones(3), True, np.zeros((0, 3)), 0, np.zeros((1, 3)), np.zeros(1),
+                np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1, dtype=np.int64),
+                np.zeros((1, 3)))
     _warm = True

@@ -93,6 +93,42 @@ class ApaSchedule:
             raise ValueError("brake_settle_time must be > 0")
 
 
+@dataclass(frozen=True)
+class StageLaw:
+    """What a period of the current stage computes when nothing else happens in it: the law
+    (:data:`~uarm_control.kernels.LAW_PHASE1`, ``LAW_JOINT1``, ``LAW_PHASE2``), the phase it
+    reports, its references (one joint each: joint 2; or joints 1 and 3), its gains and its robust
+    controller (``None``: no robust term). The fused loop (:mod:`uarm_control.fused_loop`) runs it."""
+
+    law: int
+    phase: Phase
+    trajectories: tuple[QuinticSegment, ...]
+    gains: PdGains
+    robust: RobustController | None
+
+
+#: The joints whose brake requests each stage's step checks (``_settled``).
+_STAGE_CHECKS = {Stage.PHASE1: (J2, J3), Stage.BRAKE2: (J2,), Stage.RELEASE3: (J3,), Stage.PHASE2: (),
+                 Stage.DONE: ()}
+
+
+def _first_row(condition: Callable[[float], bool], time_of: Callable[[int], float], lo: int, hi: int) -> int:
+    """The first row ``j`` in ``[lo, hi)`` with ``condition(time_of(j))``, else ``hi``; ``condition``
+    is monotone in time (false, then true), so a bisection finds it."""
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if condition(time_of(mid)):
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+def _reached(deadline: float) -> Callable[[float], bool]:
+    """Whether plant time ``t`` is at or past ``deadline`` (``_settled``'s test, negated)."""
+    return lambda t: not t + _EPS < deadline
+
+
 @dataclass
 class _Pending:
     request: BrakeRequest
@@ -228,6 +264,48 @@ class ApaProgram:
         return brakes, motors
 
     # -- the loop ----------------------------------------------------------------------------------
+    def stage_law(self) -> StageLaw | None:
+        """The law the current stage runs in a period where nothing else happens (``None`` while
+        idle or faulted)."""
+        stage = self.stage
+        if stage in (Stage.PHASE1, Stage.BRAKE2):
+            assert self._trajectory1 is not None  # set on leaving IDLE
+            return StageLaw(kernels.LAW_PHASE1, Phase.PHASE1, (self._trajectory1,), self.gains[1], self.robust[1])
+        if stage in (Stage.RELEASE3, Stage.PHASE2, Stage.DONE):
+            assert self._joint1_trajectory is not None and self._joint3_trajectory is not None
+            trajectories = (self._joint1_trajectory, self._joint3_trajectory)
+            if stage == Stage.RELEASE3:
+                return StageLaw(kernels.LAW_JOINT1, Phase.PHASE2, trajectories, self._joint1_gains, None)
+            return StageLaw(kernels.LAW_PHASE2, Phase.DONE if stage == Stage.DONE else Phase.PHASE2, trajectories,
+                            self.gains[2], self.robust[2])
+        return None
+
+    def steady_until(self, time_of: Callable[[int], float], first: int, last: int) -> int:
+        """The first row ``j`` in ``[first, last)`` at which :meth:`step` may do more than run
+        :meth:`stage_law` (a stage change, a settle deadline, a brake request, a wait or a fault),
+        else ``last``; ``time_of(j)`` is the plant time of row ``j`` (increasing). ``first`` when that
+        row itself may. The conditions are :meth:`step`'s own expressions."""
+        checks = _STAGE_CHECKS.get(self.stage)
+        if checks is None or first >= last:
+            return first
+        t = time_of(first)
+        bound = last
+        for joint in checks:
+            pending = self._pending.get(joint)
+            if pending is None:
+                continue
+            if pending.result is not None and not pending.result[0]:
+                return first  # refused: the step faults
+            if t + _EPS < pending.deadline:
+                bound = _first_row(_reached(pending.deadline), time_of, first, bound)
+            elif pending.result is None or self.stage in (Stage.BRAKE2, Stage.RELEASE3):
+                return first  # a wait, or the stage changes now
+        t0 = cast(float, self.t0)
+        limit = {Stage.PHASE1: self.schedule.switch_time, Stage.PHASE2: self.schedule.final_time}.get(self.stage)
+        if limit is not None:
+            bound = _first_row(lambda tj: (tj - t0) + _EPS >= limit, time_of, first, bound)
+        return bound
+
     def step(self, t: float, q: Iterable[float], qd: Iterable[float]) -> ControlOutput | None:
         """Control output for the plant state ``(q, qd)`` at plant time ``t`` (s).
 

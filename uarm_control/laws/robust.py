@@ -57,6 +57,14 @@ class DiscreteControllerRunner:
                                    for m in (controller.A, controller.B, controller.C, controller.D))
         self.x = controller.initial_state()
 
+    @property
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(A, B, C, D)`` as the compiled kernel takes them (contiguous float64)."""
+        if self.kernel != kernels.COMPILED:
+            raise ValueError("the matrices are packed for the compiled kernel only")
+        A, B, C, D = self._matrices
+        return A, B, C, D
+
     def reset(self) -> None:
         """Back to ``x = 0`` (e.g. at a phase switch)."""
         self.x = self.controller.initial_state()

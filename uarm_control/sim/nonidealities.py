@@ -55,9 +55,9 @@ class EncoderNoise:
         self._refill()
         return self._array, self._next
 
-    def skip(self) -> None:
-        """Consume the sample :meth:`peek` showed."""
-        self._next += 1
+    def skip(self, count: int = 1) -> None:
+        """Consume the sample :meth:`peek` showed (``count``: that many, all within the block)."""
+        self._next += count
 
 
 def quantize(position: Sequence[float], resolution: float) -> list[float]:

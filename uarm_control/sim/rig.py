@@ -142,6 +142,11 @@ class RigSimulator:
         return np.array(self.params.torque_limit)
 
     @property
+    def implementation(self) -> Period:
+        """The period's implementation (:class:`~.compiled.CompiledPeriod` or the reference)."""
+        return self._period
+
+    @property
     def kernel(self) -> str:
         """The implementation of the period in effect: ``compiled`` (:mod:`uarm_control.kernels`) when
         the setting allows it and the model has a kernel, else ``python`` (:mod:`.period`, the reference)."""
