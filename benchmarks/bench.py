@@ -2,6 +2,9 @@
 
 Prints one JSON object (medians over ``--repeats`` runs, and the machine it ran on):
 
+loop
+    steps per second of the ROS-free loop alone, fused (``kernel: auto``) and the Python
+    reference, on the default and the calibrated rig.
 lockstep
     simulated steps per second of the APA experiment (full physics and control, μ law, τd1):
     the plant, disturbance and controller nodes in one process (with and without the recorder,
@@ -44,6 +47,7 @@ from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt8
 
+from uarm_control import kernels
 from uarm_control.atomic import atomic_path
 from uarm_control.cli.design import main as design
 from uarm_control.cli.study import main as study
@@ -87,7 +91,7 @@ from uarm_control.wire import ArrayWriter, JointStateWriter, read_float64_array,
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_recording import lockstep_mix  # noqa: E402  (the same message mix as the recording benchmark)
 
-SECTIONS = ("lockstep", "realtime", "synthesis", "study", "bags")
+SECTIONS = ("loop", "lockstep", "realtime", "synthesis", "study", "bags")
 
 
 def _median(values: list[float]) -> float:
@@ -123,12 +127,26 @@ def ensure_design(workdir: Path) -> Path:
 LAW, PROFILE = "mu", "td1"
 
 
-def bench_bare(design_file: Path) -> float:
-    """Steps per second of the ROS-free loop (physics + control + disturbance)."""
-    parts = build_experiment(experiment_parameters(LAW, PROFILE, str(design_file)))
+def bench_bare(design_file: Path, kernel: str = kernels.AUTO, rig: str = "default") -> float:
+    """Steps per second of the ROS-free loop (physics + control + disturbance): ``auto`` is the
+    fused loop, ``python`` the reference path the nodes run."""
+    parts = build_experiment(experiment_parameters(LAW, PROFILE, str(design_file), rig=rig))
     start = time.perf_counter()
-    run = run_loop(parts.sim, parts.program, parts.disturbance)
+    run = run_loop(parts.sim, parts.program, parts.disturbance, kernel=kernel)
     return (len(run.time) - 1) / (time.perf_counter() - start)
+
+
+def section_loop(workdir: Path, repeats: int) -> dict[str, Any]:
+    """The ROS-free loop alone: the fused loop and the Python reference, on both shipped rigs."""
+    design = ensure_design(workdir)
+    kernels.warm_up()
+    result: dict[str, Any] = {"experiment": f"APA, law {LAW}, disturbance {PROFILE}, 1 kHz, 5 s", "target": 50000}
+    for rig in ("default", "calibrated"):
+        fused = [bench_bare(design, kernels.AUTO, rig) for _ in range(max(repeats, 5))]
+        reference = [bench_bare(design, kernels.PYTHON, rig) for _ in range(repeats)]
+        result[rig] = {"fused_steps_per_s": _summary(fused, 0), "reference_steps_per_s": _summary(reference, 0),
+                       "speed_up": round(_median(fused) / _median(reference), 1)}
+    return result
 
 
 def bench_in_process(design_file: Path, domain: int, recorder: bool, workdir: Path) -> float:
@@ -378,7 +396,9 @@ def main(argv: list[str] | None = None) -> int:
             for section in args.sections:
                 start = time.perf_counter()
                 sys.stderr.write(f"bench: {section} ...\n")
-                if section == "lockstep":
+                if section == "loop":
+                    result[section] = section_loop(workdir, repeats)
+                elif section == "lockstep":
                     result[section] = section_lockstep(workdir, repeats, domain)
                 elif section == "realtime":
                     result[section] = section_realtime(workdir, repeats, domain, rt_seconds)

@@ -170,6 +170,11 @@ def test_compiled_names_why_a_run_cannot_be_fused(design_file):
     parts = build_experiment(parameters)
     with pytest.raises(ValueError, match="not a GatedDisturbance"):
         run_loop(parts.sim, parts.program, lambda t: [0.0, 0.0, 0.0], 1.0, kernel=kernels.COMPILED)
+    # a wrapped step (an observer, a mutation) is not bypassed: the run takes the reference path
+    parts = build_experiment(parameters)
+    parts.program.step = parts.program.step
+    with pytest.raises(ValueError, match="step is wrapped"):
+        run_loop(parts.sim, parts.program, parts.disturbance, 1.0, kernel=kernels.COMPILED)
     # auto falls back to the reference, and gives its run
     run = run_loop(parts.sim, parts.program, lambda t: [0.0, 0.0, 0.0], 1.0)
     assert run.phase[-1] == Phase.PHASE1

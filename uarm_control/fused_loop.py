@@ -38,8 +38,10 @@ def fused_unavailable(sim: RigSimulator, program: ControlProgram, disturbance: C
     """Why this run cannot take the fused loop (``""``: it can)."""
     if not kernels.AVAILABLE:
         return f"numba did not import ({kernels.IMPORT_ERROR})"
-    if not isinstance(program, ApaProgram):
+    if type(program) is not ApaProgram:
         return f"the program is a {type(program).__name__}, not the APA experiment"
+    if any(name in vars(program) for name in ("step", "stage_law", "steady_until")):
+        return "the program's step is wrapped (the fused loop would not call it)"
     if program.kernel != kernels.COMPILED:
         return "the law's computed torque is the Python reference (kernel: python)"
     for phase, controller in program.robust.items():
