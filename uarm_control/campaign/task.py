@@ -1,6 +1,7 @@
-"""One run of a sweep: a perturbed rig × law × disturbance, through the nodes in lockstep exactly as
-the study runs them (plant, disturbance, controller and recorder nodes in one process on a ROS
-domain of its own), recorded to a bag, scored from it, and judged.
+"""One run of a sweep: a perturbed rig × law × disturbance, run, scored and judged. Direct (the
+default): the ROS-free experiment, scored from its arrays; through the nodes (``--through nodes``,
+a checked run, or a bag to keep): the plant, disturbance, controller and recorder nodes in lockstep
+in one process on a ROS domain of its own, exactly as the study runs them, scored from the bag.
 
 Nothing here knows about Dask: :func:`run_sweep_task` is a plain function of picklable inputs
 (``execution`` submits it as one task per run). Runs of one process take turns (a lock): each
