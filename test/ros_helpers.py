@@ -11,8 +11,29 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from uarm_control.contract import COMMANDS, DISTURBANCE, JOINT_STATES
+from uarm_control.nodes.controller import GRAPH_CHECK_PERIOD
 from uarm_control.nodes.common import RELIABLE_QOS, make_executor, ns_from_stamp
 from uarm_control.sim.lockstep import StampGate
+
+
+def _participant_lease_s() -> float:
+    """The shipped Fast DDS profile's participant lease (s), read from the profile itself."""
+    import xml.etree.ElementTree as ET
+    from importlib.resources import files
+
+    root = ET.fromstring(files("uarm_control").joinpath("fastdds_localhost.xml").read_text())
+    lease = next(e for e in root.iter() if e.tag.endswith("leaseDuration"))
+    sec = next(e for e in lease if e.tag.endswith("sec"))
+    nanosec = next(e for e in lease if e.tag.endswith("nanosec"))
+    return int(sec.text or 0) + int(nanosec.text or 0) * 1e-9
+
+
+#: How soon a killed plant's absence faults the controller, wall time: the profile's participant
+#: lease (2 s), the controller's graph check (``GRAPH_CHECK_PERIOD``, 0.1 s), and a margin for a
+#: loaded 2-core machine. Quiet, the chain takes 2.0–2.5 s; in a CI clone with both suite workers
+#: running node processes it once took 3.27 s (2026-12-24), 1.2 s beyond lease and check, so the
+#: margin is twice that.
+DEAD_PLANT_BOUND_S = _participant_lease_s() + GRAPH_CHECK_PERIOD + 2.4
 
 
 class Harness:

@@ -2,7 +2,8 @@
 
 Every reason a controller faults a run (``FaultReason``) is driven here, and each leaves the node
 alive (its start service still answers), at zero torque, in phase 255, with an engage request
-sent to every brake. A plant that is slow but alive never faults a run; a dead one does within 3 s.
+sent to every brake. A plant that is slow but alive never faults a run; a dead one does within
+``DEAD_PLANT_BOUND_S`` (the 2-s lease, the graph check and a margin for a loaded machine).
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import pytest
 from rclpy.node import Node
-from ros_helpers import Harness
+from ros_helpers import DEAD_PLANT_BOUND_S, Harness
 from std_msgs.msg import Float64MultiArray, UInt8
 from std_srvs.srv import SetBool, Trigger
 
@@ -210,10 +211,11 @@ def _logs(folder: Path) -> str:
                      for log in sorted(folder.glob("*.log")))
 
 
-def test_a_lockstep_plant_frozen_for_a_second_is_slow_not_dead_and_a_killed_one_faults_within_3_s(
+def test_a_lockstep_plant_frozen_for_a_second_is_slow_not_dead_and_a_killed_one_faults_after_its_lease(
         tmp_path, domain_id, ros_context):
     """Separate processes, lockstep, default parameters: SIGSTOP the plant for 1 s mid-run (alive:
-    its DDS lease of 2 s holds) — the run goes on; then kill -9 it — phase 255 within 3 s."""
+    its DDS lease of 2 s holds) — the run goes on; then kill -9 it — phase 255 once the lease
+    expires (``DEAD_PLANT_BOUND_S``)."""
     harness = Harness(ros_context)
     phases: list[int] = []
     watch = harness.add(Node("watch", context=ros_context))
@@ -232,7 +234,7 @@ def test_a_lockstep_plant_frozen_for_a_second_is_slow_not_dead_and_a_killed_one_
             killed = time.monotonic()
             plant.kill()
             assert harness.spin_until(lambda: Phase.FAULT in phases, 10), (phases, _logs(tmp_path))
-            assert time.monotonic() - killed < 3.0
+            assert time.monotonic() - killed < DEAD_PLANT_BOUND_S
             assert "plant left the graph" in (tmp_path / "controller.log").read_text()
     finally:
         harness.close()

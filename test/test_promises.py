@@ -152,7 +152,7 @@ def test_uarm_network_open_and_a_users_own_fast_dds_profile():
     assert network.localhost_only(env) is False and env == {"FASTRTPS_DEFAULT_PROFILES_FILE": own,
                                                             "UARM_NETWORK": "open"}
     # both shipped profiles: the 2-s participant lease, announced every 0.5 s, that lets the
-    # supervision call a killed plant dead within 3 s (assumptions C10); localhost: 127.0.0.1 only
+    # supervision call a killed plant dead soon after (assumptions C10); localhost: 127.0.0.1 only
     ns = {"dds": "http://www.eprosima.com"}
     for name in ("fastdds_localhost.xml", "fastdds_open.xml"):
         root = ElementTree.parse(ROOT / "uarm_control" / name).getroot()

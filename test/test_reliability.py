@@ -15,7 +15,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_helpers import Harness, LockstepProbe
+from ros_helpers import DEAD_PLANT_BOUND_S, Harness, LockstepProbe
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt8
 from std_srvs.srv import SetBool, Trigger
@@ -399,7 +399,8 @@ def test_killing_the_plant_faults_the_controller_and_killing_the_controller_trip
     """kill -9 mid-run (realtime, separate processes). The plant's watchdog is 1 s, not 50 ms: on a
     machine this test shares (seen: the suite beside a calibration), a realtime controller can be
     late by 50 ms while alive, the watchdog then rightly brakes, and the run faults before it is
-    under way; what is tested is a dead peer, found within 3 s."""
+    under way; what is tested is a dead peer, found within DEAD_PLANT_BOUND_S (plant) or 3 s (the
+    1-s watchdog and a 2-s margin: controller)."""
     harness = Harness(ros_context)
     phases: list[int] = []
     watch = harness.add(Node("watch", context=ros_context))
@@ -420,7 +421,7 @@ def test_killing_the_plant_faults_the_controller_and_killing_the_controller_trip
                 (plant if victim == "plant_sim" else controller).kill()
                 if victim == "plant_sim":
                     assert harness.spin_until(lambda: 255 in phases, 10), (phases, _logs(tmp_path / victim))
-                    assert time.monotonic() - killed < 3.0
+                    assert time.monotonic() - killed < DEAD_PLANT_BOUND_S
                 else:
                     log = tmp_path / victim / "plant_sim.log"
                     assert harness.spin_until(lambda log=log: "no command for" in log.read_text(), 10), (
