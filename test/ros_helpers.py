@@ -11,8 +11,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from uarm_control.contract import COMMANDS, DISTURBANCE, JOINT_STATES
-from uarm_control.nodes.controller import GRAPH_CHECK_PERIOD
 from uarm_control.nodes.common import RELIABLE_QOS, make_executor, ns_from_stamp
+from uarm_control.nodes.controller import GRAPH_CHECK_PERIOD
 from uarm_control.sim.lockstep import StampGate
 
 
