@@ -48,7 +48,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt8
 
 from uarm_control import kernels
-from uarm_control.atomic import atomic_path
 from uarm_control.cli.design import main as design
 from uarm_control.cli.study import main as study
 from uarm_control.contract import (
@@ -89,6 +88,7 @@ from uarm_control.synthesis.pipeline import DesignOptions, design_all
 from uarm_control.wire import ArrayWriter, JointStateWriter, read_float64_array, read_joint_state
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _emit import emit  # noqa: E402  (benchmarks/ is not a package)
 from bench_recording import lockstep_mix  # noqa: E402  (the same message mix as the recording benchmark)
 
 SECTIONS = ("loop", "lockstep", "realtime", "synthesis", "study", "bags")
@@ -411,11 +411,7 @@ def main(argv: list[str] | None = None) -> int:
                 result[section]["bench_seconds"] = round(time.perf_counter() - start, 1)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.json:
-        with atomic_path(args.json) as tmp:
-            tmp.write_text(text + "\n")
+    emit(result, args.json)
     return 0
 
 

@@ -15,7 +15,6 @@ Prints one JSON object (medians over ``--repeats``). Figures, not assertions (do
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import subprocess
@@ -126,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _emit import emit
+
     from uarm_control.harness.domain import private_domain
     from uarm_control.network import localhost_only
 
@@ -150,10 +151,7 @@ def main(argv: list[str] | None = None) -> int:
             result["separate_processes"] = {"steps_per_s": round(steps), "runs": [round(x) for x in runs],
                                             "real_time_factor": round(steps / 1000.0, 2),
                                             "fraction_of_floor": round(steps / floor, 2), "target_real_time": 3.0}
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.json:
-        args.json.write_text(text + "\n")
+    emit(result, args.json)
     return 0
 
 

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import argparse
 import gc
-import json
 import sys
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _emit import emit  # noqa: E402  (benchmarks/ is not a package)
 
 from uarm_control.campaign.sweep import make_design_text, nominal_nodes, sweep_run
 from uarm_control.campaign.task import run_sweep_task
@@ -73,10 +75,7 @@ def main(argv: list[str] | None = None) -> int:
               "growth_per_1000_runs_mb": None if baseline is None or args.runs <= args.settle
               else round((end - baseline) * 1000.0 / (args.runs - args.settle), 1),
               "runs_per_s": round(args.runs / seconds, 2), "target_growth_mb_per_1000": 10.0}
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.json:
-        args.json.write_text(text + "\n")
+    emit(result, args.json)
     return 0
 
 

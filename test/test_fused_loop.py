@@ -97,11 +97,13 @@ def test_every_law_on_the_rugged_rig_is_the_reference_run_bit_for_bit(law, desig
     results = run_both(parameters)
     assert_same(results)
     rows = len(results[0][0].time)
-    assert rows == 5001 and results[1][1].sim.state.noise._next > 0
+    # one encoder reading at the start and one a period: 5 001 samples, so one refill of the block
+    assert rows == 5001 and results[1][1].sim.state.noise._next == rows - EncoderNoise.BLOCK
     # the kernel ran nearly every row: only the events' rows (requests, deadlines, brake events,
     # the stage changes, noise refills, the last row) are the reference's
     assert segments["rows"] >= rows - 40, segments
-    assert results[0][0].brake_log and EncoderNoise.BLOCK < rows  # brakes switched; the noise block refilled
+    assert [(joint, engage) for _, joint, engage in results[0][0].brake_log] == [
+        ("joint3", True), ("joint2", False), ("joint2", True), ("joint3", False)]
 
 
 @pytest.mark.parametrize("rig,disturbance", [("calibrated", "td2"), ("calibrated", "none"), ("default", "td1"),
@@ -139,11 +141,13 @@ def test_a_run_from_a_stepped_rig_shorter_and_longer_than_the_schedule(design_fi
 
 
 def test_an_emergency_stop_of_the_rig_is_the_references(design_file):
-    """A joint faster than max_velocity stops the rig (every brake on); the Python loop takes over
-    that row, and the rows after it are the stopped rig's."""
+    """A joint faster than max_velocity stops the rig (every brake on) in a fused stretch: the kernel
+    hands that row back, the Python loop stops the rig; joint 3's release is then never confirmed,
+    and both loops raise the same error at its deadline, with the same state."""
     parameters = experiment_parameters("h2", "td1", design_file)
     parameters = replace(parameters, plant={**parameters.plant, "max_velocity": 0.3})
     results = run_both(parameters, stop_on_fault=True)
+    assert isinstance(results[0][0], RuntimeError) and "brake confirmation missing" in str(results[0][0])
     assert_same(results)
     assert results[1][1].sim.estop_cause and "max_velocity" in results[1][1].sim.estop_cause
 

@@ -81,9 +81,8 @@ class FusedLoop:
         if disturbance is not None:
             for k in range(rows):
                 t = (first + k) * period_ns * 1e-9
-                if t - disturbance.time_offset < disturbance.active_until:  # else zero (the gate is shut)
+                if disturbance.is_open(t):  # else zero
                     self.disturbance[k] = disturbance(t)
-        self._gains: dict[int, np.ndarray] = {}
         self._no_noise = np.zeros((1, sim.n))
 
     def run(self, k: int, session: ControlSession) -> int:
@@ -114,9 +113,7 @@ class FusedLoop:
         else:
             A = B = C = D = np.zeros((0, 0))
             x = np.zeros(0)
-        gains = self._gains.get(id(law.gains))
-        if gains is None:
-            gains = self._gains[id(law.gains)] = np.array(law.gains.Kp + law.gains.Kv, dtype=float)
+        gains = np.array(law.gains.Kp + law.gains.Kv, dtype=float)
         traj = np.array([[segment.t0, segment.t1, *segment.coefficients[:, 0]] for segment in law.trajectories])
         depth = self.depth
         line = np.array(list(state.delay_line), dtype=float).reshape(depth, sim.n)

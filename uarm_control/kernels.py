@@ -522,33 +522,29 @@ Q_T0, Q_T1, Q_C = 0, 1, 2
 
 
 @_jit
-def _quintic(c, t, out):
-    """``QuinticSegment.evaluate(t)`` of one joint (row ``c``: t0, t1, c0..c5): ``out = (q, q̇)``,
-    the reference's expressions in the reference's order."""
+def _quintic(c, t):
+    """``QuinticSegment.evaluate(t)`` of one joint (row ``c``: t0, t1, c0..c5): ``(q, q̇)``, the
+    reference's expressions in the reference's order."""
     t0, t1 = c[Q_T0], c[Q_T1]
     T = t1 - t0
     c0, c1, c2, c3, c4, c5 = c[Q_C], c[Q_C + 1], c[Q_C + 2], c[Q_C + 3], c[Q_C + 4], c[Q_C + 5]
     if t <= t0:
-        out[0] = c0
-        out[1] = c1 / T
-    elif t >= t1:
-        out[0] = 0.0 + c0 + c1 + c2 + c3 + c4 + c5  # sum() from 0
-        out[1] = 0.0
-    else:
-        s = (t - t0) / T
-        out[0] = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
-        out[1] = (c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))) / T
+        return c0, c1 / T
+    if t >= t1:
+        return 0.0 + c0 + c1 + c2 + c3 + c4 + c5, 0.0  # sum() from 0
+    s = (t - t0) / T
+    return (c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5)))),
+            (c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))) / T)
 
 
 @_jit
 def _reference(c, t, T, out):
     """``ApaProgram._reference``: ``out = (q_d(t), q̇_d(t), (q̇_d(t + T) − q̇_d(t)) / T)``."""
-    now, ahead = np.empty(2), np.empty(2)
-    _quintic(c, t, now)
-    _quintic(c, t + T, ahead)
-    out[0] = now[0]
-    out[1] = now[1]
-    out[2] = (ahead[1] - now[1]) / T
+    q, qd = _quintic(c, t)
+    _, qd_next = _quintic(c, t + T)
+    out[0] = q
+    out[1] = qd
+    out[2] = (qd_next - qd) / T
 
 
 @_jit

@@ -107,7 +107,7 @@ class StageLaw:
     robust: RobustController | None
 
 
-#: The joints whose brake requests each stage's step checks (``_settled``).
+#: The joints whose brake requests each stage's step checks (``_settled``); ``steady_until`` reads the same.
 _STAGE_CHECKS = {Stage.PHASE1: (J2, J3), Stage.BRAKE2: (J2,), Stage.RELEASE3: (J3,), Stage.PHASE2: (),
                  Stage.DONE: ()}
 
@@ -122,6 +122,12 @@ def _first_row(condition: Callable[[float], bool], time_of: Callable[[int], floa
         else:
             lo = mid + 1
     return lo
+
+
+def _past(elapsed: float, offset: float) -> bool:
+    """Whether ``elapsed`` s since the start has reached the schedule's time ``offset`` (plant-time
+    stamps are whole nanoseconds: :data:`_EPS`)."""
+    return elapsed + _EPS >= offset
 
 
 def _reached(deadline: float) -> Callable[[float], bool]:
@@ -303,7 +309,7 @@ class ApaProgram:
         t0 = cast(float, self.t0)
         limit = {Stage.PHASE1: self.schedule.switch_time, Stage.PHASE2: self.schedule.final_time}.get(self.stage)
         if limit is not None:
-            bound = _first_row(lambda tj: (tj - t0) + _EPS >= limit, time_of, first, bound)
+            bound = _first_row(lambda tj: _past(tj - t0, limit), time_of, first, bound)
         return bound
 
     def step(self, t: float, q: Iterable[float], qd: Iterable[float]) -> ControlOutput | None:
@@ -328,14 +334,14 @@ class ApaProgram:
         t0 = cast(float, self.t0)  # set on leaving IDLE
         elapsed = t - t0
         if self.stage == Stage.PHASE1:
-            settled = self._settled((J2, J3), t)
+            settled = self._settled(_STAGE_CHECKS[Stage.PHASE1], t)
             if settled is None:
                 return None
-            if elapsed + _EPS >= self.schedule.switch_time and settled is not False:
+            if _past(elapsed, self.schedule.switch_time) and settled is not False:
                 self._request(J2, True, t, requests)
                 self.stage = Stage.BRAKE2
         if self.stage == Stage.BRAKE2:
-            settled = self._settled((J2,), t)
+            settled = self._settled(_STAGE_CHECKS[Stage.BRAKE2], t)
             if settled is None:
                 return None
             if settled:
@@ -345,7 +351,7 @@ class ApaProgram:
                 self._request(J3, False, t, requests)
                 self.stage = Stage.RELEASE3
         if self.stage == Stage.RELEASE3:
-            settled = self._settled((J3,), t)
+            settled = self._settled(_STAGE_CHECKS[Stage.RELEASE3], t)
             if settled is None:
                 return None
             if settled:
@@ -354,7 +360,7 @@ class ApaProgram:
                 if self.robust[2] is not None:
                     self.robust[2].reset()
                 self.stage = Stage.PHASE2
-        if self.stage in (Stage.PHASE2, Stage.DONE) and elapsed + _EPS >= self.schedule.final_time:
+        if self.stage in (Stage.PHASE2, Stage.DONE) and _past(elapsed, self.schedule.final_time):
             self.stage = Stage.DONE
         if self.stage == Stage.FAULT:
             return ControlOutput.faulted(3, requests)

@@ -125,6 +125,10 @@ class GatedDisturbance:
     def joint_indices(self) -> tuple[int, ...]:
         return tuple(self.joint_names.index(joint) for joint in self.joints)
 
+    def is_open(self, t: float) -> bool:
+        """Whether the gate is open at plant time ``t`` (s) (else :meth:`at` is all zeros)."""
+        return t - self.time_offset < self.active_until
+
     def torque(self, local_time: float) -> float:
         """The scalar torque (N·m) at experiment time ``local_time`` (s) (0 once the gate closed)."""
         if not local_time < self.active_until:
