@@ -9,6 +9,7 @@ import sqlite3
 import struct
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from bag_factory import FakeClock, clock, float_array, joint_state, phase
@@ -33,6 +34,7 @@ from uarm_control.recording.cdr import (
     leading_time_ns,
     multiarray_first_label,
 )
+from uarm_control.recording.memory import MEMORY
 from uarm_control.recording.metadata import read_custom_data
 from uarm_control.recording.recorder import RUN_STATE_KEY
 
@@ -321,6 +323,41 @@ def test_the_background_recorder_writes_what_the_recorder_writes_in_order(tmp_pa
     assert summary.message_count == len(stream) and summary.stamp_fallbacks == 0
     assert (read_sqlite_plainly(tmp_path / "thread" / summary.files[0])
             == read_sqlite_plainly(tmp_path / "direct" / "direct_0.db3"))
+
+
+def test_a_recording_kept_in_memory_holds_what_its_bag_holds_and_reads_back_as_the_bag(tmp_path):
+    """``storage="memory"`` (the sweep's runs through the nodes): the same entries as the sqlite3 bag
+    read with plain sqlite3, the same custom_data, and ``load_run`` of it equal to ``load_run`` of the
+    bag field by field; a reference stamped before a later state (written out of time order) is
+    where a bag reader puts it."""
+    stream = [(topic, data) for topic, _, data in sample_messages(300)]
+    stream += [("/uarm/disturbance", float_array([0.5, 0.0, 0.0], f"{contract.ARRAY_STAMP_PREFIX}{k * 1_000_000}"))
+               for k in range(0, 300, 7)]
+    stream.insert(40, ("/uarm/controller/phase", phase(1)))
+    stream.insert(805, ("/uarm/controller/reference", joint_state(150_000_000, ["joint2"], [0.2])))
+    stream.append(("/uarm/controller/phase", phase(3)))
+    labels = {"controller": "h2", "disturbance": "td1"}
+    on_disk = BagRecorder(tmp_path / "bag", fsync=False, split_seconds=3600, custom_data=labels)
+    in_memory = BagRecorder("<memory>", storage=MEMORY, split_seconds=3600, custom_data=labels)
+    for topic, data in stream:
+        on_disk.record(topic, data)
+        in_memory.record(topic, data)
+    disk_summary, summary = on_disk.close(), in_memory.close()
+    assert disk_summary.memory is None and summary.memory is not None and not summary.files
+    assert not Path("<memory>").exists()
+    assert summary.memory.messages == read_sqlite_plainly(tmp_path / "bag" / disk_summary.files[0])
+    assert summary.counts == disk_summary.counts
+    assert summary.memory.custom_data == read_custom_data(tmp_path / "bag")
+    from uarm_control.scoring.bagdata import load_run
+    a, b = load_run(tmp_path / "bag", need_phase=True), load_run(summary.memory, need_phase=True)
+    for name in ("joint_names", "phases", "custom_data", "unmatched_references", "reference_phases",
+                 "clock_messages"):
+        assert getattr(a, name) == getattr(b, name), name
+    for name in ("stamps_ns", "position", "effort", "reference", "velocity", "disturbance_torque", "command"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert b.bag == "<memory>" and b.complete
+    with pytest.raises(RecordingError, match="closed"):
+        in_memory.writer.write("/clock", 0, b"")
 
 
 def test_plant_time_base_needs_a_plant_clock_topic(tmp_path):

@@ -30,6 +30,8 @@ __all__ = ["Cluster", "open_cluster", "run_on_cluster", "RunError"]
 
 #: Port of the local cluster's dashboard (Dask's default).
 DASHBOARD_PORT = 8787
+#: Dask priority of a checked run (higher runs first; every other run has 0).
+CHECKED_PRIORITY = 1
 #: Environment of the local workers: one BLAS thread each (the cores are the workers').
 WORKER_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                       "NUMBA_NUM_THREADS": "1"}
@@ -106,14 +108,17 @@ def run_on_cluster(cluster: Cluster, runs: Iterable[SweepRun], design_text: str,
     that failed to produce one), in completion order.
 
     ``design_text`` (the design file's content) is scattered to the workers once and handed to
-    the runs that need it (``needs_design``: every law but ``ct``).
+    the runs that need it (``needs_design``: every law but ``ct``). Checked runs (``run.check``: also
+    through the nodes, about 50 times longer than a direct run) are scheduled first, so the short
+    runs fill in behind them instead of a long one running alone at the end.
     """
     client = cluster.client
     runs = list(runs)
     futures: dict[Any, SweepRun] = {}
     design = client.scatter(design_text, broadcast=True, hash=False) if any(map(needs_design, runs)) else ""
-    for run in runs:
-        futures[client.submit(_task, run, design if needs_design(run) else "", pure=False)] = run
+    for run in runs:  # the long runs first (a checked run goes through the nodes too): no idle worker at the end
+        futures[client.submit(_task, run, design if needs_design(run) else "", pure=False,
+                              priority=CHECKED_PRIORITY if run.check else 0)] = run
     for future in as_completed(list(futures)):
         run = futures.pop(future)
         try:

@@ -38,7 +38,7 @@ from ..nodes.disturbance import DisturbanceNode
 from ..nodes.plant import PlantNode
 from ..nodes.recorder import RecorderNode
 
-__all__ = ["RunSpec", "RunOutcome", "run_experiment", "recorder_factory", "overrides"]
+__all__ = ["RunSpec", "RunOutcome", "run_experiment", "RecorderFactory", "recorder_factory", "overrides"]
 
 #: Wall-clock re-publish period of the waiting plant state in these runs (s): short, so a
 #: start-up race costs little.
@@ -94,18 +94,74 @@ def overrides(values: dict[str, Any]) -> list[Parameter]:
     return [Parameter(name, value=value) for name, value in values.items()]
 
 
-def recorder_factory(bag: Path | str, *, storage: str = "sqlite3", controller: str = "",
-                     disturbance: str = "", design_file: str = "") -> Callable[[Context], Node]:
-    """An ``extra_nodes`` factory: a recorder writing every contract topic to ``bag``, labelled
-    (with ``design_file``, the run's design file in ``custom_data``, which ``calibrate --bags`` reads)."""
-    values: dict[str, Any] = {"output": str(bag), "storage": storage, "controller": controller,
-                              "disturbance": disturbance}
-    if design_file:
-        values["metadata"] = [f"design_file={Path(design_file).resolve()}"]
+class RecorderFactory:
+    """An ``extra_nodes`` factory: a recorder of every contract topic, labelled; :attr:`node` is the
+    recorder it made (its :meth:`~uarm_control.nodes.recorder.RecorderNode.close` returns the
+    summary, with the recording itself when kept in memory)."""
 
-    def make(context: Context) -> Node:
-        return RecorderNode(context=context, parameter_overrides=overrides(values))
-    return make
+    def __init__(self, bag: Path | str | None, *, storage: str = "sqlite3", controller: str = "",
+                 disturbance: str = "", design_file: str = "") -> None:
+        values: dict[str, Any] = {"output": str(bag) if bag is not None else "<in memory>", "storage": storage,
+                                  "controller": controller, "disturbance": disturbance}
+        if design_file:
+            values["metadata"] = [f"design_file={Path(design_file).resolve()}"]
+        self.values = values
+        self.in_memory = bag is None
+        self.node: RecorderNode | None = None
+
+    def __call__(self, context: Context) -> Node:
+        self.node = RecorderNode(context=context, parameter_overrides=overrides(self.values),
+                                 in_memory=self.in_memory)
+        return self.node
+
+
+def recorder_factory(bag: Path | str | None, *, storage: str = "sqlite3", controller: str = "",
+                     disturbance: str = "", design_file: str = "") -> RecorderFactory:
+    """An ``extra_nodes`` factory: a recorder writing every contract topic to ``bag`` (``None``: kept in
+    memory), labelled (with ``design_file``, the run's design file in ``custom_data``, which
+    ``calibrate --bags`` reads)."""
+    return RecorderFactory(bag, storage=storage, controller=controller, disturbance=disturbance,
+                           design_file=design_file)
+
+
+#: After a run, spin until the recorders have been idle for this many consecutive empty spins of
+#: :data:`SETTLE_SPIN` s (other extra nodes: for :data:`SETTLE_OTHERS` s).
+SETTLE_EMPTY_SPINS = 3
+SETTLE_SPIN = 0.005
+SETTLE_OTHERS = 0.2
+
+
+def _settle(executor: Any, nodes: Sequence[Node], final_stamp_ns: int, stall_timeout: float) -> None:
+    """Let the extra nodes take what is still queued for them: the last state, reference and phase.
+
+    A recorder (a node with ``received`` and ``latest_state_ns``) is settled once it has the plant's
+    last state and then takes nothing in :data:`SETTLE_EMPTY_SPINS` spins in a row (everything the
+    nodes published before the controller finished is queued in this process by then); it is a
+    condition on what arrived, not on how long it took. A node that cannot say what it received
+    (a test probe) gets :data:`SETTLE_OTHERS` s of spinning. Raises ``RuntimeError`` when a
+    recorder has taken nothing for ``stall_timeout`` s without the last state (the hang detector).
+    """
+    core = {PLANT_NODE, DISTURBANCE_NODE, CONTROLLER_NODE}
+    extra = [node for node in nodes if node.get_name() not in core]
+    recorders = [node for node in extra if getattr(node, "records_states", False)]
+    if len(recorders) < len(extra):
+        deadline = time.monotonic() + SETTLE_OTHERS
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+    if not recorders:
+        return
+    empty = 0
+    counts = [node.received for node in recorders]
+    stall = _StallDetector(stall_timeout)
+    while empty < SETTLE_EMPTY_SPINS:
+        executor.spin_once(timeout_sec=SETTLE_SPIN)
+        now = [node.received for node in recorders]
+        arrived = all(node.latest_state_ns == final_stamp_ns for node in recorders)
+        empty = empty + 1 if arrived and now == counts else 0
+        counts = now
+        if not arrived and stall.stalled(sum(now)):
+            raise RuntimeError(f"a recorder never received the plant's last state (t = {final_stamp_ns * 1e-9:.4f} s) "
+                               f"and took nothing for {stall_timeout:g} s")
 
 
 def run_experiment(spec: RunSpec, *, domain_id: int,
@@ -157,10 +213,7 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
             executor.spin_until_future_complete(controller.finished, timeout_sec=0.25)
             if on_progress is not None:
                 on_progress(plant.sim.time)
-        # let the extra nodes receive the last state, reference and phase
-        settle = time.monotonic() + 0.2
-        while time.monotonic() < settle:
-            executor.spin_once(timeout_sec=0.01)
+        _settle(executor, nodes, plant.rules.stamp_ns, spec.stall_timeout)
         outcome = RunOutcome(spec, int(controller.program.phase), plant.sim.time, plant.steps_taken,
                              time.monotonic() - wall0, plant.sim.q.tolist(), controller.program.fault_reason)
         if outcome.final_phase == Phase.FAULT and raise_on_fault:

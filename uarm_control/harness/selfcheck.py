@@ -7,15 +7,14 @@ its states equal a lockstep run's to the bit (``test/test_nodes_experiment.py``)
 keeps that true of the runs a campaign actually makes: :func:`checked_keys` picks, from the
 campaign's seed alone, one run in ``every`` (and at least one per law), :func:`through_nodes` runs
 it through the plant, disturbance, controller and recorder nodes on a ROS domain of its own and
-reads its bag, and :func:`differences` lists every array that is not the same to the bit. A
+reads what the recorder kept (in memory, read as a bag is read), and :func:`differences` lists every
+array that is not the same to the bit. A
 difference raises :class:`SelfCheckError`: the campaign stops (a direct path that disagrees with
 the nodes is a defect, not a finding about a controller).
 """
 from __future__ import annotations
 
 import hashlib
-import shutil
-import tempfile
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +24,7 @@ import numpy as np
 
 from ..contract import Phase
 from ..experiment import ExperimentParameters, ExperimentRun, SelfCheckError
+from ..recording.memory import MemoryBag
 from ..scoring.bagdata import RunData, experiment_window, load_run
 from .domain import private_domain
 
@@ -82,28 +82,30 @@ class NodesRun:
 def through_nodes(parameters: ExperimentParameters, *, controller: str = "", disturbance: str = "",
                   bag: Path | str | None = None, stall_timeout: float = 120.0) -> NodesRun:
     """Run ``parameters`` through the nodes in lockstep on a private domain, recorded to ``bag``
-    (default: a temporary bag, deleted once read), and read it back (the bag's labels:
-    ``controller``, ``disturbance``)."""
+    (default: kept in memory by the recorder node, as a bag holds it: no file) and read back (the
+    recording's labels: ``controller``, ``disturbance``)."""
     from .inprocess import RunSpec, recorder_factory, run_experiment  # rclpy: only when a run goes through the nodes
-    temporary = None if bag is not None else Path(tempfile.mkdtemp(prefix="uarm_nodes_"))
-    path = Path(bag) if bag is not None else Path(str(temporary)) / "bag"
+    recorder = recorder_factory(bag, controller=controller, disturbance=disturbance,
+                                design_file=str(parameters.controller.get("design_file", "")))
+    with private_domain() as domain:
+        outcome = run_experiment(RunSpec(parameters, stall_timeout=stall_timeout), domain_id=domain,
+                                 extra_nodes=[recorder], quiet=True, raise_on_fault=False)
+    assert recorder.node is not None  # run_experiment made it
+    summary = recorder.node.close()  # closed already with the run's nodes: the same summary
+    source: Path | MemoryBag = Path(bag) if bag is not None else _memory(summary.memory)
+    faulted = outcome.final_phase == Phase.FAULT
     try:
-        recorder = recorder_factory(path, controller=controller, disturbance=disturbance,
-                                    design_file=str(parameters.controller.get("design_file", "")))
-        with private_domain() as domain:
-            outcome = run_experiment(RunSpec(parameters, stall_timeout=stall_timeout), domain_id=domain,
-                                     extra_nodes=[recorder], quiet=True, raise_on_fault=False)
-        faulted = outcome.final_phase == Phase.FAULT
-        try:
-            data: RunData | None = experiment_window(load_run(path, need_phase=not faulted))
-        except ValueError:
-            if not faulted:
-                raise
-            data = None
-        return NodesRun(outcome, data, domain)
-    finally:
-        if temporary is not None:
-            shutil.rmtree(temporary, ignore_errors=True)
+        data: RunData | None = experiment_window(load_run(source, need_phase=not faulted))
+    except ValueError:
+        if not faulted:
+            raise
+        data = None
+    return NodesRun(outcome, data, domain)
+
+
+def _memory(bag: MemoryBag | None) -> MemoryBag:
+    assert bag is not None  # a recorder made with in_memory keeps its recording
+    return bag
 
 
 def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:

@@ -22,15 +22,19 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..contract import RECORDER_NODE, ParameterSpec
+from ..contract import JOINT_STATES, RECORDER_NODE, ParameterSpec
 from ..recording import (
     CONTRACT_TOPICS,
+    STORAGES,
     BackgroundRecorder,
     BagRecorder,
+    RecordingError,
     RecordingSummary,
     TopicSpec,
     parse_topics,
 )
+from ..recording.cdr import MalformedMessage, leading_time_ns
+from ..recording.memory import MEMORY
 from .common import ContractNode, declare_parameters, refuse_undeclared_overrides, run_node
 
 NODE_NAME = RECORDER_NODE
@@ -104,19 +108,26 @@ class RecorderNode(ContractNode):
         A bad parameter, or the bag cannot be created (e.g. ``output`` exists).
     """
 
-    def __init__(self, **node_options: Any) -> None:
-        """``node_options``: ``context``, ``parameter_overrides``, ``cli_args`` (:class:`ContractNode`)."""
+    def __init__(self, *, in_memory: bool = False, **node_options: Any) -> None:
+        """``node_options``: ``context``, ``parameter_overrides``, ``cli_args`` (:class:`ContractNode`).
+
+        ``in_memory`` (an in-process harness only, not a parameter): keep the recording in memory
+        instead of writing a bag (``output`` is then its label); :meth:`close` returns it in
+        :attr:`RecordingSummary.memory <uarm_control.recording.RecordingSummary.memory>`.
+        """
         super().__init__(NODE_NAME, **node_options)
         try:
-            self._setup()
+            self._setup(in_memory)
         except Exception:
             if getattr(self, "recorder", None) is not None:  # the bag exists: leave it closed, not open
                 self.recorder.close()
             super().destroy_node()
             raise
 
-    def _setup(self) -> None:
+    def _setup(self, in_memory: bool) -> None:
         p = declare_parameters(self, RECORDER_PARAMETERS)
+        if p["storage"] not in STORAGES:
+            raise RecordingError(f"storage must be one of {', '.join(sorted(STORAGES))}, got {p['storage']!r}")
         self.declare_parameter("metadata", Parameter.Type.STRING_ARRAY,
                                ParameterDescriptor(description="extra custom_data entries, key=value"))
         refuse_undeclared_overrides(self)
@@ -133,11 +144,17 @@ class RecorderNode(ContractNode):
         custom.update(extra)
         output = p["output"] or default_output()
         self.recorder = BackgroundRecorder(
-            BagRecorder(output, topics, storage=p["storage"], time_base=p["time_base"], custom_data=custom,
+            BagRecorder(output, topics, storage=MEMORY if in_memory else p["storage"], time_base=p["time_base"],
+                        custom_data=custom,
                         split_seconds=float(p["split_seconds"]), fsync=bool(p["fsync"])),
             on_error=self._write_failed)
         #: Messages received (all topics), and callbacks that failed (logged).
         self.received = 0
+        #: Stamp of the latest ``/joint_states`` received (ns; ``None`` before the first): an
+        #: in-process harness waits for the plant's last state to arrive before it closes the bag.
+        self.latest_state_ns: int | None = None
+        #: True when ``/joint_states`` is among the recorded topics (then :attr:`latest_state_ns` moves).
+        self.records_states = any(spec.name == JOINT_STATES for spec in topics)
         self.errors = 0
         self.summary: RecordingSummary | None = None
         for spec in topics:
@@ -146,12 +163,17 @@ class RecorderNode(ContractNode):
         tick = min(0.1, float(p["split_seconds"]) / 4.0)
         self.create_timer(tick, self._on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
-            f"recording {[s.name for s in topics]} to {self.recorder.path} ({p['storage']}, "
+            f"recording {[s.name for s in topics]} to {self.recorder.path} ({MEMORY if in_memory else p['storage']}, "
             f"time base {p['time_base']}, a file closed every {float(p['split_seconds']):g} s)")
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received += 1
         self.recorder.record(topic, data)
+        if topic == JOINT_STATES:
+            try:
+                self.latest_state_ns = leading_time_ns(data)
+            except MalformedMessage:
+                pass  # recorded as received; the time base counts it
 
     def _write_failed(self, what: str, error: Exception) -> None:
         """On the writer thread: a message or a split could not be written (a node never dies on

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from .. import contract
 from ..wire import MalformedMessage, read_uint8
+from .memory import MEMORY, MemoryBag, MemoryBagWriter
 from .timebase import PlantTimeBase, make_time_base
 from .topics import CONTRACT_TOPICS, StampSource, TopicSpec
 from .writer import RecordingError, SplitBagWriter
@@ -42,12 +43,15 @@ class RecordingSummary:
     stamp_fallbacks
         Messages whose own stamp could not be read (stamped with the latest plant time),
         plus headerless ones written at stamp 0 because no plant time was ever seen.
+    memory
+        The recording itself when it was kept in memory (``storage="memory"``), else ``None``.
     """
 
     path: Path
     counts: dict[str, int]
     files: tuple[str, ...]
     stamp_fallbacks: int
+    memory: MemoryBag | None = None
 
     @property
     def message_count(self) -> int:
@@ -87,7 +91,8 @@ class BagRecorder:
     topics
         Topics to record (default: every contract topic).
     storage
-        ``sqlite3`` or ``mcap``.
+        ``sqlite3`` or ``mcap``; or ``memory`` (:data:`~uarm_control.recording.memory.MEMORY`): no
+        bag on disk, the messages kept for :attr:`RecordingSummary.memory` (``path`` is a label).
     time_base
         ``plant`` (default) or ``receive``; see :mod:`uarm_control.recording.timebase`.
     custom_data
@@ -122,8 +127,10 @@ class BagRecorder:
         data.update({str(k): str(v) for k, v in (custom_data or {}).items()})
         if contract.PHASE in self.topics:
             data[RUN_STATE_KEY] = run_state(None)
-        self.writer = SplitBagWriter(path, tuple(topics), storage=storage, custom_data=data,
-                                     split_seconds=split_seconds, fsync=fsync, clock=clock)
+        self.writer: SplitBagWriter | MemoryBagWriter = (
+            MemoryBagWriter(path, tuple(topics), custom_data=data) if storage == MEMORY else
+            SplitBagWriter(path, tuple(topics), storage=storage, custom_data=data, split_seconds=split_seconds,
+                           fsync=fsync, clock=clock))
         self.counts = {name: 0 for name in self.topics}
         self._pending: list[tuple[str, bytes | memoryview]] = []
         self._late_zero = 0
@@ -201,8 +208,9 @@ class BagRecorder:
                 self._flush_pending(0)
             self.writer.set_custom_data("stamp_fallbacks", str(self.stamp_fallbacks))
             self.writer.close()
+        memory = self.writer.bag if isinstance(self.writer, MemoryBagWriter) else None
         return RecordingSummary(self.path, dict(self.counts), tuple(f.name for f in self.writer.files),
-                                self.stamp_fallbacks)
+                                self.stamp_fallbacks, memory)
 
     def _flush_pending(self, stamp: int) -> None:
         pending, self._pending = self._pending, []

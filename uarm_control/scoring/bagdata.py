@@ -9,7 +9,7 @@ stamp. Phase changes are placed on the plant time of their bag entry.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, cast
@@ -21,6 +21,7 @@ from rosbags.typesys import Stores, get_typestore
 from .. import wire
 from ..contract import ARRAY_STAMP_PREFIX, REFERENCE_PHASE_PREFIX, RESET_SERVICE, Phase, parse_prefixed_int
 from ..errors import UarmError
+from ..recording.memory import MemoryBag
 from ..recording.metadata import read_custom_data
 from ..recording.topics import CLOCK, COMMANDS, CONTRACT_BY_NAME, DISTURBANCE, JOINT_STATES, PHASE, REFERENCE
 from ..recording.writer import STATE_KEY
@@ -161,14 +162,58 @@ def _deserialize(data: bytes, msgtype: str, bag: str, topic: str, timestamp: int
         raise BagError(f"{bag}: malformed {msgtype} on {topic} at bag time {timestamp} ns: {error}") from None
 
 
-def load_run(bag: Path | str, *,
+@dataclass(frozen=True)
+class _Connection:
+    """What :func:`load_run` reads of a bag reader's connection."""
+
+    topic: str
+    msgtype: str
+    msgcount: int
+
+
+class _MemoryReader:
+    """A :class:`~uarm_control.recording.memory.MemoryBag` behind the part of rosbags' ``AnyReader``
+    :func:`load_run` uses: its connections and its messages in timestamp order."""
+
+    def __init__(self, bag: MemoryBag) -> None:
+        counts = bag.counts()
+        self._bag = bag
+        self.connections = [_Connection(spec.name, spec.msgtype, counts[spec.name]) for spec in bag.topics]
+
+    def messages(self, connections: Sequence[_Connection]) -> Iterator[tuple[_Connection, int, bytes]]:
+        by_topic = {c.topic: c for c in connections}
+        for topic, timestamp, data in self._bag.in_time_order():
+            connection = by_topic.get(topic)
+            if connection is not None:
+                yield connection, timestamp, data
+
+    def close(self) -> None:
+        pass
+
+
+def _open_reader(bag: Path | str | MemoryBag) -> tuple[str, dict[str, str], Any]:
+    """``(name, custom_data, reader)`` of a bag directory or a recording kept in memory."""
+    if isinstance(bag, MemoryBag):
+        return bag.name, dict(bag.custom_data), _MemoryReader(bag)
+    path = Path(bag)
+    try:
+        custom = read_custom_data(path)
+        reader = AnyReader([path], default_typestore=_TYPESTORE)
+        reader.open()
+    except Exception as error:
+        raise BagError(f"{bag}: not a readable rosbag2 bag: {error}") from None
+    return str(bag), custom, reader
+
+
+def load_run(bag: Path | str | MemoryBag, *,
              need_phase: bool = False) -> RunData:  # ~80 lines: one pass over the bag, every check beside its field
-    """Read the run recorded in ``bag`` (a rosbag2 directory, sqlite3 or mcap).
+    """Read the run recorded in ``bag`` (a rosbag2 directory, sqlite3 or mcap, or a recording kept in
+    memory: :class:`~uarm_control.recording.memory.MemoryBag`, read the same way).
 
     Parameters
     ----------
     bag
-        The bag directory.
+        The bag directory, or a :class:`MemoryBag`.
     need_phase
         Also require ``/uarm/controller/phase`` (to mark the phase switch in plots).
 
@@ -182,15 +227,8 @@ def load_run(bag: Path | str, *,
         Unreadable bag, a needed topic missing or empty (named in the message), malformed
         messages, or more than one run in the bag.
     """
-    path = Path(bag)
-    name = str(bag)
     needed = [JOINT_STATES.name, REFERENCE.name] + ([PHASE.name] if need_phase else [])
-    try:
-        custom = read_custom_data(path)
-        reader = AnyReader([path], default_typestore=_TYPESTORE)
-        reader.open()
-    except Exception as error:
-        raise BagError(f"{name}: not a readable rosbag2 bag: {error}") from None
+    name, custom, reader = _open_reader(bag)
     try:
         counts = {topic: sum(c.msgcount for c in reader.connections if c.topic == topic) for topic in needed}
         clock_messages = sum(c.msgcount for c in reader.connections if c.topic == CLOCK.name)
