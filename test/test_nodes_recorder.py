@@ -221,7 +221,7 @@ def test_bad_parameters_are_refused(ros_context, tmp_path):
     cases = [({"output": str(tmp_path / "taken")}, RecordingError, "exists already"),
              ({"output": str(tmp_path / "a"), "storage": "bag1"}, RecordingError, "storage"),
              # in memory is for an in-process harness (in_memory=True): a node's memory is gone when it exits
-             ({"output": str(tmp_path / "m"), "storage": "memory"}, RecordingError, "storage must be one of mcap, sqlite3"),
+             ({"output": str(tmp_path / "m"), "storage": "memory"}, RecordingError, "one of mcap, sqlite3"),
              ({"output": str(tmp_path / "b"), "topics": ["/tf"]}, ValueError, "not a contract topic"),
              ({"output": str(tmp_path / "c"), "time_base": "wall"}, ValueError, "time_base"),
              ({"output": str(tmp_path / "d"), "metadata": ["novalue"]}, ValueError, "key=value")]

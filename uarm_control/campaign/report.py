@@ -24,6 +24,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..atomic import atomic_write_text, save_figure
+from ..figures import fixed_margins, text_width
 from ..seed000 import TABLES_6_8
 from .records import FAILURE_KINDS, TARGET_TOLERANCE_DEG
 from .statistics import (
@@ -147,7 +148,7 @@ def _box_figure(runs: Sequence[Mapping[str, Any]], metric: str, laws: list[str],
         axis.grid(alpha=0.3, axis="y")
     axes[0].set_ylabel(f"{_TITLES[metric]} ({_UNITS[metric]})")
     figure.suptitle(f"{_TITLES[metric]} over the perturbed rigs", fontsize=10)
-    figure.tight_layout()
+    fixed_margins(figure, left=0.75, right=0.12, bottom=0.35, top=0.55, wspace=0.5)
     return save_figure(figure, path, dpi=_DPI)
 
 
@@ -189,7 +190,8 @@ def _sensitivity_figure(entries: Sequence[Mapping[str, Any]], metric: str, laws:
                 axis.set_ylabel(disturbance, fontsize=8)
     figure.suptitle(f"Spearman ρ of the top features with {_TITLES[metric]} (grey: |ρ| < 2/√n, noise)",
                     fontsize=9)
-    figure.tight_layout()
+    labels = text_width([e["feature"] for cell in cells.values() for e in cell], 6) + 0.1
+    fixed_margins(figure, left=labels, right=0.3, bottom=0.3, top=0.5, wspace=labels, hspace=0.3)
     return save_figure(figure, path, dpi=_DPI)
 
 

@@ -97,70 +97,78 @@ def overrides(values: dict[str, Any]) -> list[Parameter]:
 class RecorderFactory:
     """An ``extra_nodes`` factory: a recorder of every contract topic, labelled; :attr:`node` is the
     recorder it made (its :meth:`~uarm_control.nodes.recorder.RecorderNode.close` returns the
-    summary, with the recording itself when kept in memory)."""
+    summary, with the recording itself when kept in memory: ``bag`` ``None``, or ``keep_in_memory``
+    beside the bag)."""
 
     def __init__(self, bag: Path | str | None, *, storage: str = "sqlite3", controller: str = "",
-                 disturbance: str = "", design_file: str = "") -> None:
+                 disturbance: str = "", design_file: str = "", keep_in_memory: bool = False,
+                 topics: Sequence[str] = ()) -> None:
         values: dict[str, Any] = {"output": str(bag) if bag is not None else "<in memory>", "storage": storage,
                                   "controller": controller, "disturbance": disturbance}
+        if topics:
+            values["topics"] = list(topics)
         if design_file:
             values["metadata"] = [f"design_file={Path(design_file).resolve()}"]
         self.values = values
         self.in_memory = bag is None
+        self.keep_in_memory = keep_in_memory
         self.node: RecorderNode | None = None
 
     def __call__(self, context: Context) -> Node:
         self.node = RecorderNode(context=context, parameter_overrides=overrides(self.values),
-                                 in_memory=self.in_memory)
+                                 in_memory=self.in_memory, keep_in_memory=self.keep_in_memory)
         return self.node
 
 
 def recorder_factory(bag: Path | str | None, *, storage: str = "sqlite3", controller: str = "",
-                     disturbance: str = "", design_file: str = "") -> RecorderFactory:
-    """An ``extra_nodes`` factory: a recorder writing every contract topic to ``bag`` (``None``: kept in
-    memory), labelled (with ``design_file``, the run's design file in ``custom_data``, which
-    ``calibrate --bags`` reads)."""
+                     disturbance: str = "", design_file: str = "", keep_in_memory: bool = False,
+                     topics: Sequence[str] = ()) -> RecorderFactory:
+    """An ``extra_nodes`` factory: a recorder writing ``topics`` (default: every contract topic) to ``bag``
+    (``None``: kept in memory; ``keep_in_memory``: a copy kept beside the bag), labelled (with
+    ``design_file``, the run's design file in ``custom_data``, which ``calibrate --bags`` reads)."""
     return RecorderFactory(bag, storage=storage, controller=controller, disturbance=disturbance,
-                           design_file=design_file)
+                           design_file=design_file, keep_in_memory=keep_in_memory, topics=topics)
 
 
-#: After a run, spin until the recorders have been idle for this many consecutive empty spins of
-#: :data:`SETTLE_SPIN` s (other extra nodes: for :data:`SETTLE_OTHERS` s).
-SETTLE_EMPTY_SPINS = 3
-SETTLE_SPIN = 0.005
+#: Spinning after a run for extra nodes that cannot say what they received (test probes), wall s.
 SETTLE_OTHERS = 0.2
+#: One spin of the wait for the recorders (s): how often their condition is looked at.
+SETTLE_SPIN = 0.01
 
 
-def _settle(executor: Any, nodes: Sequence[Node], final_stamp_ns: int, stall_timeout: float) -> None:
-    """Let the extra nodes take what is still queued for them: the last state, reference and phase.
+def _settle(executor: Any, core: Sequence[Node], extra: Sequence[Node], stall_timeout: float) -> None:
+    """Let the extra nodes take what is still on its way to them: the last state, command,
+    disturbance answer, reference and phase.
 
-    A recorder (a node with ``received`` and ``latest_state_ns``) is settled once it has the plant's
-    last state and then takes nothing in :data:`SETTLE_EMPTY_SPINS` spins in a row (everything the
-    nodes published before the controller finished is queued in this process by then); it is a
-    condition on what arrived, not on how long it took. A node that cannot say what it received
-    (a test probe) gets :data:`SETTLE_OTHERS` s of spinning. Raises ``RuntimeError`` when a
-    recorder has taken nothing for ``stall_timeout`` s without the last state (the hang detector).
+    A recorder (it says ``latest``, the :func:`~uarm_control.recording.cdr.message_mark` of the last
+    message it took per topic) is settled when, on every topic it records, it has taken the last
+    message the plant, disturbance and controller published (their ``last_marks``): a condition on
+    what arrived, not on how long it took (delivery within one process is not immediate: a fixed
+    15-ms wait lost the final phase of a run beside a parallel one). Nodes that cannot say what
+    they received get :data:`SETTLE_OTHERS` s of spinning. Raises ``RuntimeError`` when a recorder
+    has taken nothing for ``stall_timeout`` s while a last message is missing (the hang detector).
     """
-    core = {PLANT_NODE, DISTURBANCE_NODE, CONTROLLER_NODE}
-    extra = [node for node in nodes if node.get_name() not in core]
-    recorders = [node for node in extra if getattr(node, "records_states", False)]
+    sent: dict[str, int] = {}
+    for node in core:
+        sent.update(getattr(node, "last_marks", {}))
+    recorders = [node for node in extra if hasattr(node, "latest") and hasattr(node, "recorded")]
     if len(recorders) < len(extra):
         deadline = time.monotonic() + SETTLE_OTHERS
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
-    if not recorders:
-        return
-    empty = 0
-    counts = [node.received for node in recorders]
+
+    def missing() -> list[str]:
+        out: set[str] = set()
+        for node in recorders:
+            latest = node.latest
+            out.update(topic for topic, mark in sent.items() if topic in node.recorded and latest.get(topic) != mark)
+        return sorted(out)
+
     stall = _StallDetector(stall_timeout)
-    while empty < SETTLE_EMPTY_SPINS:
+    while missing():
         executor.spin_once(timeout_sec=SETTLE_SPIN)
-        now = [node.received for node in recorders]
-        arrived = all(node.latest_state_ns == final_stamp_ns for node in recorders)
-        empty = empty + 1 if arrived and now == counts else 0
-        counts = now
-        if not arrived and stall.stalled(sum(now)):
-            raise RuntimeError(f"a recorder never received the plant's last state (t = {final_stamp_ns * 1e-9:.4f} s) "
+        if stall.stalled(sum(getattr(node, "received", 0) for node in recorders)):
+            raise RuntimeError(f"the recorder never received the last message on {', '.join(missing())} "
                                f"and took nothing for {stall_timeout:g} s")
 
 
@@ -193,7 +201,8 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
         plant = PlantNode(context=context, parameter_overrides=overrides(plant_parameters))
         disturbance = DisturbanceNode(context=context, parameter_overrides=overrides(dict(p.disturbance)))
         nodes += [plant, disturbance]
-        nodes += [factory(context) for factory in extra_nodes]
+        extras = [factory(context) for factory in extra_nodes]
+        nodes += extras
         for node in nodes:
             executor.add_node(node)
         wall0 = time.monotonic()
@@ -213,7 +222,7 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
             executor.spin_until_future_complete(controller.finished, timeout_sec=0.25)
             if on_progress is not None:
                 on_progress(plant.sim.time)
-        _settle(executor, nodes, plant.rules.stamp_ns, spec.stall_timeout)
+        _settle(executor, [plant, disturbance, controller], extras, spec.stall_timeout)
         outcome = RunOutcome(spec, int(controller.program.phase), plant.sim.time, plant.steps_taken,
                              time.monotonic() - wall0, plant.sim.q.tolist(), controller.program.fault_reason)
         if outcome.final_phase == Phase.FAULT and raise_on_fault:

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
-from ..contract import Phase
+from ..contract import DISTURBANCE, JOINT_STATES, PHASE, REFERENCE, Phase
 from ..experiment import ExperimentParameters, ExperimentRun, SelfCheckError
 from ..recording.memory import MemoryBag
 from ..scoring.bagdata import RunData, experiment_window, load_run
@@ -79,20 +79,28 @@ class NodesRun:
         return self.outcome.final_phase == Phase.FAULT
 
 
+#: What a run through the nodes without a bag to keep records: what :func:`differences` compares
+#: (states, references, disturbance answers) and the phase that marks the experiment's window. A bag
+#: kept (``--bags``) has every contract topic.
+COMPARED_TOPICS = (JOINT_STATES, REFERENCE, DISTURBANCE, PHASE)
+
+
 def through_nodes(parameters: ExperimentParameters, *, controller: str = "", disturbance: str = "",
                   bag: Path | str | None = None, stall_timeout: float = 120.0) -> NodesRun:
     """Run ``parameters`` through the nodes in lockstep on a private domain, recorded to ``bag``
-    (default: kept in memory by the recorder node, as a bag holds it: no file) and read back (the
+    (default: :data:`COMPARED_TOPICS` kept in memory by the recorder node, as a bag holds them: no
+    file; with a bag, every topic and a copy kept beside it) and read back from memory (the
     recording's labels: ``controller``, ``disturbance``)."""
     from .inprocess import RunSpec, recorder_factory, run_experiment  # rclpy: only when a run goes through the nodes
     recorder = recorder_factory(bag, controller=controller, disturbance=disturbance,
-                                design_file=str(parameters.controller.get("design_file", "")))
+                                design_file=str(parameters.controller.get("design_file", "")), keep_in_memory=True,
+                                topics=() if bag is not None else COMPARED_TOPICS)
     with private_domain() as domain:
         outcome = run_experiment(RunSpec(parameters, stall_timeout=stall_timeout), domain_id=domain,
                                  extra_nodes=[recorder], quiet=True, raise_on_fault=False)
     assert recorder.node is not None  # run_experiment made it
     summary = recorder.node.close()  # closed already with the run's nodes: the same summary
-    source: Path | MemoryBag = Path(bag) if bag is not None else _memory(summary.memory)
+    source = _memory(summary.memory)
     faulted = outcome.final_phase == Phase.FAULT
     try:
         data: RunData | None = experiment_window(load_run(source, need_phase=not faulted))

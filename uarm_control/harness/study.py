@@ -28,6 +28,7 @@ from ..contract import (
     Phase,
 )
 from ..interrupts import ignore_interrupts
+from ..recording.memory import MemoryBag
 from ..scoring import BagError, format_tables, load_run, score_run
 from ..scoring.bagdata import experiment_window
 from ..scoring.metrics import RunScore
@@ -152,16 +153,21 @@ def run_design(out: Path, design_file: str | None, log: Callable[[str], None]) -
     return path, elapsed
 
 
-def _run_lockstep(run: StudyRun, bag: Path, domain: int, progress: Callable[[float], None] | None) -> dict:
+def _run_lockstep(run: StudyRun, bag: Path, domain: int,
+                  progress: Callable[[float], None] | None) -> tuple[dict, MemoryBag | None]:
+    """The run's record fields, and its bag's messages as kept in memory (scored from them: the bag's
+    own content, without reading the bag back)."""
     config = Path(run.config) if run.config else None
     spec = RunSpec(experiment_parameters(run.law, run.disturbance, run.design_file, config, rig=run.rig))
     recorder = recorder_factory(bag, storage=run.storage, controller=run.law, disturbance=run.disturbance,
-                                design_file="" if run.law == COMPUTED_TORQUE else run.design_file)
+                                design_file="" if run.law == COMPUTED_TORQUE else run.design_file,
+                                keep_in_memory=True)
     outcome = run_experiment(spec, domain_id=domain, extra_nodes=[recorder], on_progress=progress, quiet=True,
                              raise_on_fault=False)
-    return {"mode": "lockstep, in process", "plant_time_s": outcome.plant_time, "steps": outcome.steps,
-            "final_positions_deg": [round(math.degrees(x), 4) for x in outcome.final_positions],
-            "fault_reason": outcome.fault_reason if outcome.final_phase == Phase.FAULT else ""}
+    memory = recorder.node.close().memory if recorder.node is not None else None
+    return ({"mode": "lockstep, in process", "plant_time_s": outcome.plant_time, "steps": outcome.steps,
+             "final_positions_deg": [round(math.degrees(x), 4) for x in outcome.final_positions],
+             "fault_reason": outcome.fault_reason if outcome.final_phase == Phase.FAULT else ""}, memory)
 
 
 def _targets_deg(run: StudyRun) -> list[float]:
@@ -186,6 +192,7 @@ def run_one(run: StudyRun, domain: int | None = None,
     bag = Path(run.bag)
     t0 = time.perf_counter()
     record: dict[str, Any] = {"law": run.law, "disturbance": run.disturbance, "bag": str(bag)}
+    recorded: Path | MemoryBag = bag
     try:
         if run.realtime:
             outcome = run_in_processes(run.law, run.disturbance, run.design_file, bag, domain_id=domain,
@@ -193,7 +200,8 @@ def run_one(run: StudyRun, domain: int | None = None,
                                        on_progress=progress, rig=run.rig)
             outcome["fault_reason"] = ""
         else:
-            outcome = _run_lockstep(run, bag, domain, progress)
+            outcome, memory = _run_lockstep(run, bag, domain, progress)
+            recorded = memory if memory is not None else bag
     except (RuntimeError, OSError, ValueError) as error:
         outcome = {"plant_time_s": None, "fault_reason": f"{type(error).__name__}: {error}"}
     record.update({"wall_time_s": round(time.perf_counter() - t0, 3), **outcome})
@@ -202,7 +210,7 @@ def run_one(run: StudyRun, domain: int | None = None,
     try:
         # scored over the experiment (first reference .. phase 3): the whole bag for a lockstep
         # run, without the idle time around a realtime one
-        data = experiment_window(load_run(bag, need_phase=True))
+        data = experiment_window(load_run(recorded, need_phase=True))
         score = score_run(data)
         # the seed's text as a check, read as calibrate and sweep read it: the last measured state
         # against the targets of the run's own controller parameters

@@ -116,6 +116,9 @@ class ControllerNode(ContractNode):
         self.start_after_subscribers = int(p["start_after_subscribers"])
         self.gate = StampGate()
         self.answered = 0
+        #: Per topic, the :func:`~uarm_control.recording.cdr.message_mark` of the last message published
+        #: (an in-process harness waits until a recorder has taken it).
+        self.last_marks: dict[str, int] = {}
         self.rejected_states = 0
         self.state_timeout = float(p["state_timeout"])
         self.brake_answer_timeout = float(p["brake_answer_timeout"])
@@ -405,17 +408,21 @@ class ControllerNode(ContractNode):
             writer = self._reference_writers[key] = JointStateWriter(
                 key[0], frame_id=f"{REFERENCE_PHASE_PREFIX}{key[3]}", lengths=(key[1], key[2], 0))
         self._reference_pub.publish(writer.pack(stamp_ns, position, velocity, ()))
+        self.last_marks[REFERENCE] = stamp_ns
 
     def _publish_command(self, torque: list[float], stamp_ns: int | None) -> None:
         """Publish the answer to the state stamped ``stamp_ns`` (the stamp travels with it, so the
         plant never applies it to another state)."""
         assert self._command_writer is not None  # made with self._names, by the first state answered
         self._command_pub.publish(self._command_writer.pack(torque, stamp_ns))
+        if stamp_ns is not None:
+            self.last_marks[COMMANDS] = stamp_ns
         self.answered += 1
 
     def _publish_phase(self, phase: Phase) -> None:
         self._published_phase = int(phase)
         self._phase_pub.publish(UInt8(data=int(phase)))
+        self.last_marks[PHASE] = int(phase)
         if phase in (Phase.DONE, Phase.FAULT) and not self.finished.done():
             self.finished.set_result(int(phase))
 

@@ -60,6 +60,9 @@ class DisturbanceNode(ContractNode):
         self._experiment_start_ns: int | None = None
         self.gate = StampGate()
         self.published = 0
+        #: Per topic, the :func:`~uarm_control.recording.cdr.message_mark` of the last message published
+        #: (an in-process harness waits until a recorder has taken it).
+        self.last_marks: dict[str, int] = {}
         self._writer: ArrayWriter | None = None
         self._names: tuple[str, ...] | None = None
         self._pub = self.create_publisher(Float64MultiArray, DISTURBANCE, RELIABLE_QOS)
@@ -104,6 +107,7 @@ class DisturbanceNode(ContractNode):
             self._writer = ArrayWriter(len(names))
         assert self._writer is not None  # made with self._names, which these names equal
         self._pub.publish(self._writer.pack(self._values_at(stamp_ns), stamp_ns))
+        self.last_marks[DISTURBANCE] = stamp_ns
         self.published += 1
 
 

@@ -148,6 +148,9 @@ class PlantNode(ContractNode, RealtimeStepping):
         self.stale_answers = 0
         self.watchdog_trips = 0
         self.command_publishers = 0
+        #: Per topic, the :func:`~uarm_control.recording.cdr.message_mark` of the last message published
+        #: (an in-process harness waits until a recorder has taken it).
+        self.last_marks: dict[str, int] = {}
         self._missed_window = (0, 0)  # (ticks, missed periods) at the last diagnostics
 
         self._state_pub = self.create_publisher(JointState, JOINT_STATES, RELIABLE_QOS)
@@ -225,7 +228,9 @@ class PlantNode(ContractNode, RealtimeStepping):
                 _, stamp_ns, position, velocity, effort = state
                 if self._clock_pub is not None:
                     self._clock_pub.publish(clock_bytes(stamp_ns))
+                    self.last_marks[CLOCK] = stamp_ns
                 self._state_pub.publish(self._state_writer.pack(stamp_ns, position, velocity, effort))
+                self.last_marks[JOINT_STATES] = stamp_ns
             if status is not None and status[0] > self._published_actuators_seq:
                 self._published_actuators_seq = status[0]
                 actuators = status[1]

@@ -22,7 +22,7 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..contract import JOINT_STATES, RECORDER_NODE, ParameterSpec
+from ..contract import RECORDER_NODE, ParameterSpec
 from ..recording import (
     CONTRACT_TOPICS,
     STORAGES,
@@ -33,7 +33,7 @@ from ..recording import (
     TopicSpec,
     parse_topics,
 )
-from ..recording.cdr import MalformedMessage, leading_time_ns
+from ..recording.cdr import MARKED_TOPICS, message_mark
 from ..recording.memory import MEMORY
 from .common import ContractNode, declare_parameters, refuse_undeclared_overrides, run_node
 
@@ -108,23 +108,24 @@ class RecorderNode(ContractNode):
         A bad parameter, or the bag cannot be created (e.g. ``output`` exists).
     """
 
-    def __init__(self, *, in_memory: bool = False, **node_options: Any) -> None:
+    def __init__(self, *, in_memory: bool = False, keep_in_memory: bool = False, **node_options: Any) -> None:
         """``node_options``: ``context``, ``parameter_overrides``, ``cli_args`` (:class:`ContractNode`).
 
-        ``in_memory`` (an in-process harness only, not a parameter): keep the recording in memory
-        instead of writing a bag (``output`` is then its label); :meth:`close` returns it in
-        :attr:`RecordingSummary.memory <uarm_control.recording.RecordingSummary.memory>`.
+        For an in-process harness only (not parameters): ``in_memory`` keeps the recording in memory
+        instead of writing a bag (``output`` is then its label), ``keep_in_memory`` writes the bag
+        and keeps a copy; :meth:`close` returns it in :attr:`RecordingSummary.memory
+        <uarm_control.recording.RecordingSummary.memory>`.
         """
         super().__init__(NODE_NAME, **node_options)
         try:
-            self._setup(in_memory)
+            self._setup(in_memory, keep_in_memory)
         except Exception:
             if getattr(self, "recorder", None) is not None:  # the bag exists: leave it closed, not open
                 self.recorder.close()
             super().destroy_node()
             raise
 
-    def _setup(self, in_memory: bool) -> None:
+    def _setup(self, in_memory: bool, keep_in_memory: bool) -> None:
         p = declare_parameters(self, RECORDER_PARAMETERS)
         if p["storage"] not in STORAGES:
             raise RecordingError(f"storage must be one of {', '.join(sorted(STORAGES))}, got {p['storage']!r}")
@@ -145,16 +146,14 @@ class RecorderNode(ContractNode):
         output = p["output"] or default_output()
         self.recorder = BackgroundRecorder(
             BagRecorder(output, topics, storage=MEMORY if in_memory else p["storage"], time_base=p["time_base"],
-                        custom_data=custom,
+                        custom_data=custom, keep_in_memory=keep_in_memory,
                         split_seconds=float(p["split_seconds"]), fsync=bool(p["fsync"])),
             on_error=self._write_failed)
         #: Messages received (all topics), and callbacks that failed (logged).
         self.received = 0
-        #: Stamp of the latest ``/joint_states`` received (ns; ``None`` before the first): an
-        #: in-process harness waits for the plant's last state to arrive before it closes the bag.
-        self.latest_state_ns: int | None = None
-        #: True when ``/joint_states`` is among the recorded topics (then :attr:`latest_state_ns` moves).
-        self.records_states = any(spec.name == JOINT_STATES for spec in topics)
+        self._last_data: dict[str, bytes] = {}
+        #: The topics recorded.
+        self.recorded = frozenset(spec.name for spec in topics)
         self.errors = 0
         self.summary: RecordingSummary | None = None
         for spec in topics:
@@ -169,11 +168,16 @@ class RecorderNode(ContractNode):
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received += 1
         self.recorder.record(topic, data)
-        if topic == JOINT_STATES:
-            try:
-                self.latest_state_ns = leading_time_ns(data)
-            except MalformedMessage:
-                pass  # recorded as received; the time base counts it
+        self._last_data[topic] = data
+
+    @property
+    def latest(self) -> dict[str, int]:
+        """Per recorded contract topic, the :func:`~uarm_control.recording.cdr.message_mark` of the last
+        message received (read when asked: nothing per message): an in-process harness waits until it
+        is the last one the nodes published."""
+        marks = {topic: message_mark(topic, data) for topic, data in self._last_data.items()
+                 if topic in MARKED_TOPICS}
+        return {topic: mark for topic, mark in marks.items() if mark is not None}
 
     def _write_failed(self, what: str, error: Exception) -> None:
         """On the writer thread: a message or a split could not be written (a node never dies on

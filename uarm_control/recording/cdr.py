@@ -7,9 +7,11 @@ stamped with the latest plant time and counted, ``docs/recording.md``).
 """
 from __future__ import annotations
 
-from ..wire import MalformedMessage, leading_time, multiarray_first_label
+from .. import contract
+from ..wire import MalformedMessage, leading_time, multiarray_first_label, read_uint8
 
-__all__ = ["MalformedMessage", "leading_time_ns", "multiarray_first_label", "label_stamp_ns"]
+__all__ = ["MalformedMessage", "leading_time_ns", "multiarray_first_label", "label_stamp_ns", "MARKED_TOPICS",
+           "message_mark"]
 
 
 def leading_time_ns(data: bytes | memoryview) -> int:
@@ -43,3 +45,28 @@ def label_stamp_ns(data: bytes | memoryview, prefix: str) -> int | None:
     if not (text.isascii() and text.isdigit()):
         raise MalformedMessage(f"stamp label {label!r} has no non-negative integer after {prefix!r}")
     return int(text)
+
+
+#: The contract topics whose messages :func:`message_mark` identifies.
+MARKED_TOPICS = frozenset({contract.JOINT_STATES, contract.CLOCK, contract.REFERENCE, contract.COMMANDS,
+                           contract.DISTURBANCE, contract.PHASE})
+
+
+def message_mark(topic: str, data: bytes | memoryview) -> int | None:
+    """What tells a run's last message on ``topic`` from the ones before it: the plant stamp it
+    carries (states, clock, references) or answers (the stamp label of commands and disturbances),
+    the phase value (``/uarm/controller/phase``); ``None`` for another topic or an unreadable message.
+
+    A publisher that remembers the mark of what it sent last lets a harness wait until a recorder
+    has taken exactly that (``harness.inprocess``), whatever the delivery's latency.
+    """
+    try:
+        if topic in (contract.JOINT_STATES, contract.CLOCK, contract.REFERENCE):
+            return leading_time_ns(data)
+        if topic in (contract.COMMANDS, contract.DISTURBANCE):
+            return label_stamp_ns(data, contract.ARRAY_STAMP_PREFIX)
+        if topic == contract.PHASE:
+            return read_uint8(data)
+    except MalformedMessage:
+        return None
+    return None

@@ -11,9 +11,9 @@ the nodes spends ≈ 0.5 s of its writer thread on sqlite3 and ≈ 0.5 s reading
 """
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
 
 from .topics import TopicSpec
 from .writer import STATE_KEY, RecordingError

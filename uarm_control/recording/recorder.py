@@ -100,6 +100,9 @@ class BagRecorder:
         reads. ``time_base``, ``split_seconds`` and ``recorder`` are added.
     split_seconds, fsync, clock
         See :class:`~uarm_control.recording.writer.SplitBagWriter`.
+    keep_in_memory
+        Also keep every message written, for :attr:`RecordingSummary.memory` (an in-process
+        harness that scores the run as soon as it ends reads it instead of reading the bag back).
 
     Raises
     ------
@@ -113,7 +116,8 @@ class BagRecorder:
     def __init__(self, path: Path | str, topics: Sequence[TopicSpec] = CONTRACT_TOPICS, *,
                  storage: str = "sqlite3", time_base: str = "plant",
                  custom_data: Mapping[str, str] | None = None, split_seconds: float = 1.0,
-                 fsync: bool = True, clock: Callable[[], float] = time.monotonic) -> None:
+                 fsync: bool = True, clock: Callable[[], float] = time.monotonic,
+                 keep_in_memory: bool = False) -> None:
         self.time_base = make_time_base(time_base)
         self.topics = {spec.name: spec for spec in topics}
         if isinstance(self.time_base, PlantTimeBase):
@@ -131,6 +135,10 @@ class BagRecorder:
             MemoryBagWriter(path, tuple(topics), custom_data=data) if storage == MEMORY else
             SplitBagWriter(path, tuple(topics), storage=storage, custom_data=data, split_seconds=split_seconds,
                            fsync=fsync, clock=clock))
+        #: The copy kept in memory (the writer itself with storage "memory"), else None.
+        self.memory: MemoryBagWriter | None = (
+            self.writer if isinstance(self.writer, MemoryBagWriter) else
+            MemoryBagWriter(path, tuple(topics), custom_data=data) if keep_in_memory else None)
         self.counts = {name: 0 for name in self.topics}
         self._pending: list[tuple[str, bytes | memoryview]] = []
         self._late_zero = 0
@@ -184,11 +192,10 @@ class BagRecorder:
             stamp = 0
         elif self._pending:
             self._flush_pending(stamp)
-        self.writer.write(topic, stamp, data)
-        self.counts[topic] += 1
+        self._write(topic, stamp, data)
         if topic == contract.PHASE:
             try:
-                self.writer.set_custom_data(RUN_STATE_KEY, run_state(read_uint8(data)))
+                self._set_custom_data(RUN_STATE_KEY, run_state(read_uint8(data)))
             except MalformedMessage:
                 pass  # stored as received; a malformed phase says nothing about the run
         return stamp
@@ -206,14 +213,26 @@ class BagRecorder:
             if self._pending:
                 self._late_zero += len(self._pending)
                 self._flush_pending(0)
-            self.writer.set_custom_data("stamp_fallbacks", str(self.stamp_fallbacks))
+            self._set_custom_data("stamp_fallbacks", str(self.stamp_fallbacks))
             self.writer.close()
-        memory = self.writer.bag if isinstance(self.writer, MemoryBagWriter) else None
+            if self.memory is not None:
+                self.memory.close()
+        memory = self.memory.bag if self.memory is not None else None
         return RecordingSummary(self.path, dict(self.counts), tuple(f.name for f in self.writer.files),
                                 self.stamp_fallbacks, memory)
 
     def _flush_pending(self, stamp: int) -> None:
         pending, self._pending = self._pending, []
         for topic, data in pending:
-            self.writer.write(topic, stamp, data)
-            self.counts[topic] += 1
+            self._write(topic, stamp, data)
+
+    def _write(self, topic: str, stamp: int, data: bytes | memoryview) -> None:
+        self.writer.write(topic, stamp, data)
+        if self.memory is not None and self.memory is not self.writer:
+            self.memory.write(topic, stamp, data)
+        self.counts[topic] += 1
+
+    def _set_custom_data(self, key: str, value: str) -> None:
+        self.writer.set_custom_data(key, value)
+        if self.memory is not None and self.memory is not self.writer:
+            self.memory.set_custom_data(key, value)

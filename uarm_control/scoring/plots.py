@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..atomic import save_figure  # noqa: E402
+from ..figures import fixed_margins, text_width  # noqa: E402
 from .bagdata import RunData  # noqa: E402
 from .metrics import RunScore  # noqa: E402
 from .paper import DISTURBANCE_TABLES, LAW_NAMES, law_name, paper_value  # noqa: E402
@@ -87,7 +88,8 @@ def plot_run(run: RunData, path: Path | str, score: RunScore | None = None) -> P
     if score is not None:
         title += f"\nE_τ = {score.E_tau:.3f} N·m·s, L2 = {score.L2_deg:.2f}°, T_f = {score.T_f:.2f} s"
     top.set_title(title, fontsize=10)
-    figure.tight_layout()
+    legend = text_width([f"q{len(run.joint_names)} reference"], 8) + 0.6  # the handle and padding
+    fixed_margins(figure, left=0.75, right=legend, bottom=0.5, top=0.55, hspace=0.15)
     _save(figure, path)
     return path
 
@@ -146,7 +148,7 @@ def plot_comparison(scores: Sequence[RunScore], path: Path | str, *, paper: bool
     axes[0].legend(fontsize=8)
     figure.suptitle("Performance indexes per controller and disturbance" +
                     (" (black: seed 000, Tables 6–8; its L2 in both readings)" if paper else ""), fontsize=10)
-    figure.tight_layout()
+    fixed_margins(figure, left=0.7, right=0.15, bottom=0.4, top=0.45, wspace=0.75)
     _save(figure, path)
     return path
 
