@@ -123,3 +123,58 @@ def test_a_study_marks_its_folder_first_so_a_failed_one_is_replaced_by_the_next(
     assert sorted(p.name for p in out.iterdir()) == [STARTED_MARKER, "bags"] and not any((out / "bags").iterdir())
     with pytest.raises(OSError, match="cannot|not a folder|Permission|No such"):
         prepare_output(Path("/proc/uarm_study"), overwrite=False)
+
+
+class _FakeNode:
+    """What ``_settle`` asks of a node: its name, and for the core nodes the marks they published."""
+
+    def __init__(self, name: str, last_marks: dict | None = None) -> None:
+        self.name, self.last_marks = name, dict(last_marks or {})
+
+    def get_name(self) -> str:
+        return self.name
+
+
+class _FakeRecorder(_FakeNode):
+    """A recorder whose messages arrive one per spin from a queue (a slow delivery)."""
+
+    def __init__(self, arrivals: list[tuple[str, int]], recorded: set[str]) -> None:
+        super().__init__("uarm_recorder")
+        self.arrivals, self.recorded, self.latest, self.received = list(arrivals), recorded, {}, 0
+
+    def take_one(self) -> None:
+        if self.arrivals:
+            topic, mark = self.arrivals.pop(0)
+            self.latest[topic] = mark
+            self.received += 1
+
+
+class _FakeExecutor:
+    def __init__(self, recorder: _FakeRecorder) -> None:
+        self.recorder, self.spins = recorder, 0
+
+    def spin_once(self, timeout_sec: float) -> None:
+        self.spins += 1
+        self.recorder.take_one()
+
+
+def test_a_run_ends_once_the_recorder_has_the_last_message_of_every_topic_it_records_however_late():
+    """``run_experiment``'s end: not a wait of some length but a condition on what arrived — the plant's
+    last state, the controller's last reference and phase, the last disturbance answer (a topic the
+    recorder does not record is not waited for); a recorder that stops taking anything while one is
+    missing is a hang, named."""
+    from uarm_control.harness.inprocess import _settle
+    core = [_FakeNode("uarm_plant", {"/joint_states": 5_000_000_000, "/clock": 5_000_000_000}),
+            _FakeNode("uarm_disturbance", {"/uarm/disturbance": 4_999_000_000}),
+            _FakeNode("uarm_controller", {"/uarm/controller/phase": 3, "/uarm/controller/reference": 5_000_000_000})]
+    late = [("/joint_states", k * 1_000_000) for k in range(4990, 5001)] + [
+        ("/uarm/disturbance", 4_999_000_000), ("/uarm/controller/reference", 5_000_000_000),
+        ("/uarm/controller/phase", 3)]
+    recorder = _FakeRecorder(late, {"/joint_states", "/uarm/disturbance", "/uarm/controller/reference",
+                                    "/uarm/controller/phase"})
+    executor = _FakeExecutor(recorder)
+    _settle(executor, core, [recorder], stall_timeout=60.0)
+    assert not recorder.arrivals and executor.spins == len(late)  # every message taken, and no spin more
+    lost = _FakeRecorder(late[:-1], recorder.recorded)  # the final phase never arrives
+    with pytest.raises(RuntimeError, match="/uarm/controller/phase"):
+        _settle(_FakeExecutor(lost), core, [lost], stall_timeout=0.05)
