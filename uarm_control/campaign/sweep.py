@@ -9,8 +9,10 @@ later extend the same sweep: sample i is the same rig whatever N is.
 """
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from itertools import product
 from pathlib import Path
@@ -187,26 +189,39 @@ def run_sweep(options: SweepOptions, log: Callable[[str], None] = print) -> Swee
     log(f"sweep: {len(plan)} runs requested ({options.samples} samples x {len(options.laws)} laws x "
         f"{len(options.disturbances)} disturbances), {kept} already done, {len(missing)} to run")
     outcome = SweepOutcome([], 0, kept)
-    if missing:
-        _run_missing(options, out, header, runs, plan, missing, design_text, (nominal, controller, disturbance),
-                     outcome, log)
-    outcome.wall_s = time.perf_counter() - t0
-    if missing:  # an invocation that only reports adds nothing to the record
-        header["invocations"] = header["invocations"] + [_invocation(options, outcome, len(plan))]
-    save_results(path, header, runs, plan)
-    wanted = set(plan)
-    outcome.runs = [r for r in runs if run_key(r) in wanted]
-    if options.report:
-        from .report import write_report
-        outcome.report = write_report(outcome.runs, out, header=_report_header(options, header))
+    closing: threading.Thread | None = None
+    try:
+        if missing:
+            closing = _run_missing(options, out, header, runs, plan, missing, design_text,
+                                   (nominal, controller, disturbance), outcome, log)
+        outcome.wall_s = time.perf_counter() - t0
+        if missing:  # an invocation that only reports adds nothing to the record
+            header["invocations"] = header["invocations"] + [_invocation(options, outcome, len(plan))]
+        save_results(path, header, runs, plan)
+        wanted = set(plan)
+        outcome.runs = [r for r in runs if run_key(r) in wanted]
+        if options.report:
+            from .report import write_report
+            outcome.report = write_report(outcome.runs, out, header=_report_header(options, header))
+    finally:
+        if closing is not None:
+            closing.join()
     return outcome
 
 
 def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, plan: list, missing: list,
                  design_text: str | None, nodes: tuple[dict, dict, dict],
-                 outcome: SweepOutcome, log: Callable[[str], None]) -> None:
-    """Run ``missing`` on the cluster, saving the results file after each arrival."""
+                 outcome: SweepOutcome, log: Callable[[str], None]) -> threading.Thread:
+    """Run ``missing`` on the cluster, saving the results file after each arrival; returns the thread
+    that closes the cluster (it takes ≈ 0.5 s, meanwhile the report is written: join it).
+
+    With the design given, the cluster starts while the runs are prepared (≈ 0.35 s for 60); a
+    design to synthesize comes first, as no thread may run while its solvers fork."""
     from .execution import RunError, open_cluster, run_on_cluster
+    starter = ThreadPoolExecutor(max_workers=1, thread_name_prefix="uarm_sweep_cluster")
+    opening = None
+    if design_text is not None or all(law == COMPUTED_TORQUE for _, law, _ in missing):
+        opening = starter.submit(open_cluster, options.scheduler, options.workers, options.dashboard_address)
     bags = (out / "bags").resolve()
     checked = (checked_keys(missing, options.check_every, options.seed, law=lambda key: key[1])
                if options.through == DIRECT else set())
@@ -226,7 +241,10 @@ def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, pla
         header["design_sha256"] = digest(design_text)
         log(f"design: every phase and method in {time.perf_counter() - t0:.1f} s -> {out / DESIGN_FILE}")
     t0 = time.perf_counter()
-    cluster = open_cluster(options.scheduler, options.workers, options.dashboard_address)
+    if opening is None:
+        opening = starter.submit(open_cluster, options.scheduler, options.workers, options.dashboard_address)
+    cluster = opening.result()
+    starter.shutdown()
     outcome.cluster_start_s = time.perf_counter() - t0
     try:
         outcome.workers, outcome.dashboard = cluster.workers, cluster.dashboard
@@ -253,8 +271,12 @@ def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, pla
             bar.update(1, f"{failed} failed" + (f", {len(outcome.errors)} errors" if outcome.errors else ""))
         outcome.runs_wall_s = time.perf_counter() - t0
         bar.close()
-    finally:
+    except BaseException:
         cluster.close()
+        raise
+    closing = threading.Thread(target=cluster.close, name="uarm_sweep_cluster_close")
+    closing.start()
+    return closing
 
 
 def _invocation(options: SweepOptions, outcome: SweepOutcome, requested: int) -> dict[str, Any]:
