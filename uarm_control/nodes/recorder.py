@@ -144,11 +144,12 @@ class RecorderNode(ContractNode):
         custom = {key: p[key] for key in ("controller", "disturbance") if p[key]}
         custom.update(extra)
         output = p["output"] or default_output()
-        self.recorder = BackgroundRecorder(
-            BagRecorder(output, topics, storage=MEMORY if in_memory else p["storage"], time_base=p["time_base"],
-                        custom_data=custom, keep_in_memory=keep_in_memory,
-                        split_seconds=float(p["split_seconds"]), fsync=bool(p["fsync"])),
-            on_error=self._write_failed)
+        recorder = BagRecorder(output, topics, storage=MEMORY if in_memory else p["storage"], time_base=p["time_base"],
+                               custom_data=custom, keep_in_memory=keep_in_memory,
+                               split_seconds=float(p["split_seconds"]), fsync=bool(p["fsync"]))
+        # kept in memory, a message costs a few µs, less than handing it to a thread: recorded here
+        self.recorder: BagRecorder | BackgroundRecorder = (
+            recorder if in_memory else BackgroundRecorder(recorder, on_error=self._write_failed))
         #: Messages received (all topics), and callbacks that failed (logged).
         self.received = 0
         self._last_data: dict[str, bytes] = {}
@@ -167,8 +168,11 @@ class RecorderNode(ContractNode):
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received += 1
-        self.recorder.record(topic, data)
         self._last_data[topic] = data
+        try:
+            self.recorder.record(topic, data)  # the background recorder reports its own errors
+        except RecordingError as error:  # in memory, recorded here: a node never dies on one message
+            self._write_failed(topic, error)
 
     @property
     def latest(self) -> dict[str, int]:
