@@ -33,6 +33,7 @@ import os
 import platform
 import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -59,6 +60,7 @@ from uarm_control.contract import (
     PHASE,
     PLANT_NODE,
     REALTIME,
+    RECORDER_NODE,
     UARM_JOINTS,
     Phase,
 )
@@ -77,7 +79,6 @@ from uarm_control.nodes.common import (
     LATCHED_QOS,
     RELIABLE_QOS,
     make_executor,
-    ns_from_stamp,
 )
 from uarm_control.nodes.controller import ControllerNode
 from uarm_control.nodes.plant import PlantNode
@@ -85,7 +86,7 @@ from uarm_control.recording import BagRecorder
 from uarm_control.scoring import load_run, score_run
 from uarm_control.synthesis.design_file import design_to_dict, write_design_file
 from uarm_control.synthesis.pipeline import DesignOptions, design_all
-from uarm_control.wire import ArrayWriter, JointStateWriter, read_float64_array, read_joint_state
+from uarm_control.wire import ArrayWriter, JointStateWriter, leading_time_ns, read_float64_array, read_joint_state
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _emit import emit  # noqa: E402  (benchmarks/ is not a package)
@@ -125,6 +126,8 @@ def ensure_design(workdir: Path) -> Path:
 
 # -- lockstep --------------------------------------------------------------------------------------
 LAW, PROFILE = "mu", "td1"
+#: The disturbance node answers the next state ahead in the separate-process runs (what the harness does).
+ANSWER_AHEAD = True
 
 
 def bench_bare(design_file: Path, kernel: str = kernels.AUTO, rig: str = "default") -> float:
@@ -160,40 +163,75 @@ def bench_in_process(design_file: Path, domain: int, recorder: bool, workdir: Pa
     return (t1 - t0) * 1000.0 / (w1 - w0) if w1 > w0 else outcome.steps / outcome.wall_time
 
 
-def bench_processes(design_file: Path, domain: int) -> float:
-    """Steps per second with plant, disturbance and controller as separate lockstep processes."""
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` so far (s), from ``/proc/<pid>/stat``."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+#: The plant-time window (s) over which bench_processes measures rate and CPU (start-up excluded).
+CPU_WINDOW = (1.0, 4.0)
+
+
+def bench_processes(design_file: Path, domain: int, cpu: dict[str, float] | None = None,
+                    recorder: bool = False) -> float:
+    """Steps per second with plant, disturbance and controller (and with ``recorder`` the recorder)
+    as separate lockstep processes, over the plant times :data:`CPU_WINDOW`; ``cpu`` is filled with
+    each process's CPU time per step (µs) over the same window (``monitor``: this process)."""
     config = config_dir()
     context = Context()
     context.init(domain_id=domain)
     node = Node("uarm_bench_monitor", context=context)
-    samples: list[tuple[float, int]] = []
+    processes: dict[str, subprocess.Popen] = {}
+    marks: list[tuple[float, int, dict[str, float]]] = []
     phases: list[int] = []
-    node.create_subscription(JointState, JOINT_STATES,
-                             lambda m: samples.append((time.perf_counter(), ns_from_stamp(m.header.stamp))),
-                             RELIABLE_QOS)
+    seen = [0]
+    edges = [int(t * 1e9) for t in CPU_WINDOW]
+
+    def on_state(data: bytes) -> None:
+        # serialized, the stamp alone read: a monitor that converted every state to a message object
+        # took ≈ 150 µs of CPU a step on this 2-core machine, where the nodes' lockstep is CPU-bound
+        stamp = seen[0] = leading_time_ns(data)
+        if len(marks) < len(edges) and stamp >= edges[len(marks)]:
+            usage = {name: _cpu_seconds(p.pid) for name, p in processes.items()}
+            usage["monitor"] = time.process_time()
+            marks.append((time.perf_counter(), stamp, usage))
+
+    node.create_subscription(JointState, JOINT_STATES, on_state, RELIABLE_QOS, raw=True)
     node.create_subscription(UInt8, PHASE, lambda m: phases.append(m.data), LATCHED_QOS)
     executor = make_executor(context)
     executor.add_node(node)
+    workdir = Path(tempfile.mkdtemp(prefix="uarm_bench_processes_"))
     try:
         with NodeProcesses(domain, stop_timeout=10) as nodes:
-            nodes.start(EXECUTABLES[PLANT_NODE], "--params-file", str(config / NODE_FILES[PLANT_NODE]))
-            nodes.start(EXECUTABLES[DISTURBANCE_NODE], "--params-file", str(config / NODE_FILES[DISTURBANCE_NODE]),
-                        "-p", f"profile:={PROFILE}")
+            if recorder:
+                processes["recorder"] = nodes.start(EXECUTABLES[RECORDER_NODE], "-p", f"output:={workdir / 'bag'}")
+            processes["plant"] = nodes.start(EXECUTABLES[PLANT_NODE], "--params-file",
+                                             str(config / NODE_FILES[PLANT_NODE]))
+            processes["disturbance"] = nodes.start(
+                EXECUTABLES[DISTURBANCE_NODE], "--params-file", str(config / NODE_FILES[DISTURBANCE_NODE]),
+                "-p", f"profile:={PROFILE}", "-p", f"answer_ahead:={'true' if ANSWER_AHEAD else 'false'}")
             deadline = time.monotonic() + 60
-            while not samples and time.monotonic() < deadline:
+            while not seen[0] and time.monotonic() < deadline:
                 executor.spin_once(timeout_sec=0.05)
-            time.sleep(1.0)  # let the disturbance node answer the plant first
-            nodes.start(EXECUTABLES[CONTROLLER_NODE], "--params-file", str(config / NODE_FILES[CONTROLLER_NODE]),
-                        "-p", f"law:={LAW}", "-p", f"design_file:={design_file}", "-p", "hold_after_done:=false")
+            time.sleep(1.0)  # let the disturbance node answer the plant first (and the recorder subscribe)
+            processes["controller"] = nodes.start(
+                EXECUTABLES[CONTROLLER_NODE], "--params-file", str(config / NODE_FILES[CONTROLLER_NODE]),
+                "-p", f"law:={LAW}", "-p", f"design_file:={design_file}", "-p", "hold_after_done:=false")
             while Phase.DONE not in phases and time.monotonic() < deadline + 60:
                 executor.spin_once(timeout_sec=0.05)
-        moving = [(w, s) for w, s in samples if s > 0]
-        (w0, s0), (w1, s1) = moving[0], moving[-1]
-        return (s1 - s0) * 1e-6 / (w1 - w0)
+        if len(marks) < len(edges):
+            raise RuntimeError(f"the run did not reach plant time {CPU_WINDOW[1]:g} s")
+        (w0, s0, c0), (w1, s1, c1) = marks
+        steps = (s1 - s0) * 1e-6
+        if cpu is not None:
+            cpu.update({name: round((c1[name] - c0[name]) / steps * 1e6, 1) for name in c0})
+        return steps / (w1 - w0)
     finally:
         node.destroy_node()
         executor.shutdown()
         context.try_shutdown()
+        shutil.rmtree(workdir, ignore_errors=True)
 
 
 def bench_floor(domain: int, trips: int = 3000, raw: bool = False) -> float:

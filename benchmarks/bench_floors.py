@@ -7,8 +7,11 @@ answer is in — the pattern of the plant with its controller and disturbance, w
 Measured for one answering process (a ping-pong between two processes) and two (a star of three),
 with rclpy's EventsExecutor and SingleThreadedExecutor, ``--trips`` round trips each, on a private
 ROS domain on this host. Then the experiment's own separate-process lockstep (plant, disturbance
-and controller executables, μ law, τd1: ``bench.bench_processes``), reported as steps per second
-and as a fraction of the star-of-three floor with the executor the nodes use (events).
+and controller executables, μ law, τd1: ``bench.bench_processes``; again with the recorder as a fourth
+process), reported as steps per second, as a fraction of the star-of-three floor with the executor
+the nodes use (events), and as CPU time per step of each process (the benchmark's own monitor
+included): on a machine where the processes outnumber the cores, the CPU a step costs in all of
+them, over the cores, bounds the rate before any wake-up latency does.
 
 Prints one JSON object (medians over ``--repeats``). Figures, not assertions (docs/performance.md).
 """
@@ -145,12 +148,22 @@ def main(argv: list[str] | None = None) -> int:
             from bench import bench_processes, ensure_design
 
             design = ensure_design(Path(tempfile.mkdtemp(prefix="uarm_floors_")))
-            runs = [bench_processes(design, domain) for _ in range(args.repeats)]
-            steps = statistics.median(runs)
             floor = result["floors_round_trips_per_s"]["star_of_three_processes_events"]["median"]
-            result["separate_processes"] = {"steps_per_s": round(steps), "runs": [round(x) for x in runs],
-                                            "real_time_factor": round(steps / 1000.0, 2),
-                                            "fraction_of_floor": round(steps / floor, 2), "target_real_time": 3.0}
+            for recorder, name in ((False, "separate_processes"), (True, "separate_processes_with_recorder")):
+                runs, usage = [], []
+                for _ in range(args.repeats):
+                    cpu: dict[str, float] = {}
+                    runs.append(bench_processes(design, domain, cpu, recorder=recorder))
+                    usage.append(cpu)
+                steps = statistics.median(runs)
+                per_process = {k: round(statistics.median(u[k] for u in usage)) for k in usage[0]}
+                total = sum(per_process.values())
+                result[name] = {"steps_per_s": round(steps), "runs": [round(x) for x in runs],
+                                "real_time_factor": round(steps / 1000.0, 2),
+                                "fraction_of_floor": round(steps / floor, 2), "target_real_time": 3.0,
+                                "cpu_us_per_step": per_process, "cpu_us_per_step_total": total,
+                                "cpu_bound_steps_per_s_on_this_machine": round((os.cpu_count() or 1) * 1e6 / total)}
+                sys.stderr.write(f"{name}: {steps:.0f} steps/s, CPU per step {per_process} (µs)\n")
     emit(result, args.json)
     return 0
 

@@ -133,7 +133,10 @@ def test_every_disturbance_sample_equals_the_formula_at_its_time(domain_id, prof
         expected = formula(t) if t < 2.0 else 0.0
         assert msg.data[0] == expected and msg.data[1] == 0.0 and msg.data[2] == 0.0
         stamps.add(stamp)
-    assert stamps == set(c.states)  # one answer per plant state
+    # one answer per plant state, each once; answered ahead (the harness's answer_ahead), the last
+    # answer is for the state after the run's last, which never comes
+    assert len(stamps) == len(c.disturbances)
+    assert stamps - set(c.states) == {max(c.states) + 1_000_000} and set(c.states) <= stamps
     assert max(abs(m.data[0]) for m in c.disturbances) > 0.1
 
 

@@ -50,6 +50,31 @@ def test_once_a_stamped_disturbance_was_seen_each_step_waits_for_its_answer():
     assert rules.advance_if_ready(1) is False and rules.sim.step_index == 2
 
 
+def test_a_disturbance_answered_ahead_is_kept_for_the_next_step_and_a_wrong_guess_is_dropped():
+    """``answer_ahead``: the answer stamped with the next step's stamp waits there (the plant then needs
+    only the command); applied to that step alone, the values the direct calls give; one for a step
+    that does not come next (a reset) is never applied; two steps ahead is another step's (stale)."""
+    rules, direct = LockstepRules(rig()), rig()
+    assert rules.offer_disturbance([0.1, 0.0, 0.0], 0) is AnswerVerdict.APPLIED
+    for k in range(5):
+        ahead = [0.1 * (k + 2), 0.0, 0.0]
+        assert rules.offer_disturbance(ahead, (k + 1) * PERIOD_NS) is AnswerVerdict.AHEAD
+        assert rules.offer_disturbance([9.0, 0.0, 0.0], (k + 2) * PERIOD_NS) is AnswerVerdict.OTHER_STEP
+        rules.offer_command([0.05, 0.0, 0.0])
+        assert rules.advance_if_ready(disturbance_publishers=1) is False  # no wait for the disturbance
+        direct.advance([0.05, 0.0, 0.0], [0.1 * (k + 1), 0.0, 0.0])
+        assert rules.disturbance_ready and rules.disturbance == ahead
+    assert rules.sim.q.tolist() == direct.q.tolist() and rules.sim.qd.tolist() == direct.qd.tolist()
+    # a guess for a step the plant never reaches: a reset restarts the stamps
+    rules.offer_disturbance([5.0, 0.0, 0.0], rules.stamp_ns + PERIOD_NS)
+    rules.sim.reset()
+    rules.clear_inputs()
+    rules.offer_disturbance([0.0, 0.0, 0.0], 0)
+    rules.offer_command([0.0, 0.0, 0.0])
+    assert rules.advance_if_ready(1) is False and not rules.disturbance_ready
+    assert rules.advance_if_ready(1) is None and rules.waiting_for_disturbance(1)  # step 1 waits for its answer
+
+
 def test_an_unstamped_disturbance_is_held_and_makes_nobody_wait():
     rules = LockstepRules(rig())
     rules.offer_disturbance([0.1, 0.0, 0.0], None)

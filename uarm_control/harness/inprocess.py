@@ -199,7 +199,9 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
         plant_parameters = {**p.plant, "mode": LOCKSTEP,
                             "republish_period": min(REPUBLISH_PERIOD, float(p.plant.get("republish_period", 0.02)))}
         plant = PlantNode(context=context, parameter_overrides=overrides(plant_parameters))
-        disturbance = DisturbanceNode(context=context, parameter_overrides=overrides(dict(p.disturbance)))
+        # answered ahead (lockstep): the plant waits for the controller only
+        disturbance = DisturbanceNode(context=context, parameter_overrides=overrides(
+            {"answer_ahead": True, **p.disturbance}))
         nodes += [plant, disturbance]
         extras = [factory(context) for factory in extra_nodes]
         nodes += extras

@@ -208,7 +208,8 @@ def run_in_processes(law: str, disturbance: str, design_file: Path | str, bag: P
         nodes.start(EXECUTABLES[PLANT_NODE], *rig_params_arguments(rig, config), "-p", f"mode:={mode}")
         wait("the plant and the recorder's subscription",
              lambda: monitor.states > (0 if lockstep else 10) and monitor.count_subscribers(JOINT_STATES) >= 2)
-        disturbance_args = [] if lockstep else ["-p", "time_origin:=experiment"]
+        # lockstep: the next state answered ahead, so the plant waits a round trip for the controller only
+        disturbance_args = ["-p", "answer_ahead:=true"] if lockstep else ["-p", "time_origin:=experiment"]
         nodes.start(EXECUTABLES[DISTURBANCE_NODE], *params_file(DISTURBANCE_NODE), "-p", f"profile:={disturbance}",
                     *disturbance_args)
         if lockstep:  # the plant must wait for the disturbance of step 0 already

@@ -100,6 +100,9 @@ DISTURBANCE_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("time_origin", TIME_ORIGINS[0],
                   "plant: t = plant time - time_offset (lockstep, plant reset to 0); experiment: t counts "
                   f"from the stamp of the controller's first {REFERENCE} (realtime)"),
+    ParameterSpec("answer_ahead", False,
+                  "lockstep, time_origin plant: with each state also answer the next one (its stamp predicted "
+                  "from the last two), so the plant need not wait a round trip for the disturbance"),
     ParameterSpec("square_amplitude", seed001.SQUARE_WAVE_AMPLITUDE, "square: amplitude (N m)"),
     ParameterSpec("square_period", seed001.SQUARE_WAVE_PERIOD, "square: period (s), positive half first"),
 )

@@ -3,7 +3,12 @@
 Answers every new plant state (each stamp once) with the disturbance at that state's plant time
 on ``/uarm/disturbance``, stamped with the state it answers
 (:func:`~uarm_control.nodes.common.stamped_array`), so in lockstep the value applied at
-step k is exactly ``τd(t_k)``. The disturbance acts on one joint (``joint1`` by default) during
+step k is exactly ``τd(t_k)``. With ``answer_ahead`` (lockstep, plant-time origin: the value is a
+function of the stamp alone) it also answers the next state, whose stamp is the last one plus the
+last step between two states, and does not answer that state again when it comes: the plant keeps
+the answer until it gets there (:class:`~uarm_control.sim.lockstep.LockstepRules`), so in lockstep it
+waits a round trip for the controller only. A wrong guess (a reset) costs nothing: that state is
+answered when it arrives. The disturbance acts on one joint (``joint1`` by default) during
 phase 1 of the experiment, gated by plant time (:class:`~uarm_control.laws.disturbances.GatedDisturbance`).
 """
 from __future__ import annotations
@@ -57,6 +62,11 @@ class DisturbanceNode(ContractNode):
         self.profile_name: str = p["profile"]
         self.joint: str = p["joint"]
         self.experiment_time = p["time_origin"] == TIME_ORIGINS[1]
+        #: Answer the next state ahead: only on plant time (in experiment time the value of the next
+        #: state can depend on a reference that has not arrived yet).
+        self.answer_ahead = bool(p["answer_ahead"]) and not self.experiment_time
+        self._previous_ns: int | None = None
+        self._answered_ahead_ns: int | None = None
         self._experiment_start_ns: int | None = None
         self.gate = StampGate()
         self.published = 0
@@ -70,7 +80,8 @@ class DisturbanceNode(ContractNode):
         if self.experiment_time:
             self.create_subscription(JointState, REFERENCE, self._on_reference, RELIABLE_QOS)
         self.get_logger().info(f"profile {self.profile_name} on {self.joint} "
-                               f"for t < {self.disturbance.active_until:g} s")
+                               f"for t < {self.disturbance.active_until:g} s"
+                               + ("; answering each next state ahead" if self.answer_ahead else ""))
 
     def _on_reference(self, msg: JointState) -> None:
         if self._experiment_start_ns is None:
@@ -106,6 +117,16 @@ class DisturbanceNode(ContractNode):
             self._names = names
             self._writer = ArrayWriter(len(names))
         assert self._writer is not None  # made with self._names, which these names equal
+        if stamp_ns != self._answered_ahead_ns:
+            self._answer(stamp_ns)
+        previous, self._previous_ns = self._previous_ns, stamp_ns
+        if self.answer_ahead and previous is not None and stamp_ns > previous:
+            ahead = 2 * stamp_ns - previous
+            self._answer(ahead)
+            self._answered_ahead_ns = ahead
+
+    def _answer(self, stamp_ns: int) -> None:
+        assert self._writer is not None
         self._pub.publish(self._writer.pack(self._values_at(stamp_ns), stamp_ns))
         self.last_marks[DISTURBANCE] = stamp_ns
         self.published += 1

@@ -365,6 +365,8 @@ class PlantNode(ContractNode, RealtimeStepping):
             if verdict is AnswerVerdict.UNSTAMPED:
                 self.get_logger().warning("unstamped disturbance ignored (strict_lockstep)", throttle_duration_sec=1.0)
                 return
+            if verdict is AnswerVerdict.AHEAD:  # the next step's: kept until the plant gets there
+                return
             state, status = self._advance_if_ready()
         self._publish(state, status)
         self._check_estop()

@@ -67,6 +67,9 @@ class AnswerVerdict(Enum):
     """Stamped with another state's stamp (late, after a start-up race): not applied."""
     UNSTAMPED = "unstamped"
     """``strict``: unstamped after a stamped answer was seen; not applied (counted)."""
+    AHEAD = "ahead"
+    """A disturbance stamped with the next step's stamp (answered ahead, ``answer_ahead``): kept, and
+    taken as that step's answer when the plant gets there."""
 
 
 class LockstepRules:
@@ -104,6 +107,7 @@ class LockstepRules:
         self.disturbance = [0.0] * n
         self.command_ready = False
         self.disturbance_ready = False
+        self._ahead: tuple[int, list[float]] | None = None
 
     @property
     def stamp_ns(self) -> int:
@@ -131,6 +135,9 @@ class LockstepRules:
                 return AnswerVerdict.UNSTAMPED
         else:
             self.stamped_disturbance_seen = True
+            if stamp_ns == self.stamp_ns + self.sim.period_ns:
+                self._ahead = (stamp_ns, disturbance)
+                return AnswerVerdict.AHEAD
             if stamp_ns != self.stamp_ns:
                 return AnswerVerdict.OTHER_STEP
         self.disturbance = disturbance
@@ -162,6 +169,10 @@ class LockstepRules:
         self.sim.advance(self.command, self.disturbance)
         self.steps_taken += 1
         self.command_ready = self.disturbance_ready = False
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None and ahead[0] == self.stamp_ns:  # answered ahead: this step's answer is in
+            self.disturbance = ahead[1]
+            self.disturbance_ready = True
         return self.sim.brake_revision != revision
 
 
