@@ -148,9 +148,7 @@ class PlantNode(ContractNode, RealtimeStepping):
         self.stale_answers = 0
         self.watchdog_trips = 0
         self.command_publishers = 0
-        #: Per topic, the :func:`~uarm_control.recording.cdr.message_mark` of the last message published
-        #: (an in-process harness waits until a recorder has taken it).
-        self.last_marks: dict[str, int] = {}
+        self.last_marks: dict[str, int] = {}  #: per topic, the message_mark of the last message published
         self._missed_window = (0, 0)  # (ticks, missed periods) at the last diagnostics
 
         self._state_pub = self.create_publisher(JointState, JOINT_STATES, RELIABLE_QOS)
@@ -365,8 +363,8 @@ class PlantNode(ContractNode, RealtimeStepping):
             if verdict is AnswerVerdict.UNSTAMPED:
                 self.get_logger().warning("unstamped disturbance ignored (strict_lockstep)", throttle_duration_sec=1.0)
                 return
-            if verdict is AnswerVerdict.AHEAD:  # the next step's: kept until the plant gets there
-                return
+            if verdict is AnswerVerdict.AHEAD:
+                return  # the next step's: kept until the plant gets there
             state, status = self._advance_if_ready()
         self._publish(state, status)
         self._check_estop()
