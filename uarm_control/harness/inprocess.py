@@ -148,9 +148,6 @@ def _settle(executor: Any, core: Sequence[Node], extra: Sequence[Node], stall_ti
     they received get :data:`SETTLE_OTHERS` s of spinning. Raises ``RuntimeError`` when a recorder
     has taken nothing for ``stall_timeout`` s while a last message is missing (the hang detector).
     """
-    sent: dict[str, int] = {}
-    for node in core:
-        sent.update(getattr(node, "last_marks", {}))
     recorders = [node for node in extra if hasattr(node, "latest") and hasattr(node, "recorded")]
     if len(recorders) < len(extra):
         deadline = time.monotonic() + SETTLE_OTHERS
@@ -158,6 +155,9 @@ def _settle(executor: Any, core: Sequence[Node], extra: Sequence[Node], stall_ti
             executor.spin_once(timeout_sec=0.01)
 
     def missing() -> list[str]:
+        sent: dict[str, int] = {}  # read anew each time: a node may still be taking its last input
+        for node in core:
+            sent.update(getattr(node, "last_marks", {}))
         out: set[str] = set()
         for node in recorders:
             latest = node.latest

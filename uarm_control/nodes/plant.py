@@ -143,8 +143,7 @@ class PlantNode(ContractNode, RealtimeStepping):
         self._watchdog_tripped = False
         self._reset_count = 0
         self._estop_reported: str | None = None
-        #: Health counters (``/diagnostics``; tests read them).
-        self.rejected: dict[str, int] = {COMMANDS: 0, DISTURBANCE: 0}
+        self.rejected: dict[str, int] = {COMMANDS: 0, DISTURBANCE: 0}  #: health counters (/diagnostics)
         self.stale_answers = 0
         self.watchdog_trips = 0
         self.command_publishers = 0
@@ -363,8 +362,8 @@ class PlantNode(ContractNode, RealtimeStepping):
             if verdict is AnswerVerdict.UNSTAMPED:
                 self.get_logger().warning("unstamped disturbance ignored (strict_lockstep)", throttle_duration_sec=1.0)
                 return
-            if verdict is AnswerVerdict.AHEAD:
-                return  # the next step's: kept until the plant gets there
+            if verdict is AnswerVerdict.AHEAD:  # the next step's: kept until the plant gets there
+                return
             state, status = self._advance_if_ready()
         self._publish(state, status)
         self._check_estop()
