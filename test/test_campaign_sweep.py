@@ -322,3 +322,22 @@ def test_a_killed_sweep_resumes_without_running_finished_runs_again(tmp_path):
     kept = {run_key(r): r for r in after}
     assert all(kept[run_key(r)] == r for r in before)  # untouched, not run again
     assert header["invocations"][-1]["ran"] == samples - len(before)
+
+
+def _profiler_enabled() -> bool:
+    import dask
+    return bool(dask.config.get("distributed.worker.profile.enabled"))
+
+
+def test_the_local_workers_run_without_the_statistical_profiler():
+    """Its history (1 000 one-second cycles of samples) grew a worker by ≈ 0.16 MB a run through the
+    nodes (issue 24's flat-memory target: ≤ 10 MB over 1 000 runs); off unless the user's environment
+    turns it on."""
+    from uarm_control.campaign.execution import PROFILER_VARIABLE, open_cluster
+    cluster = open_cluster(workers=1, dashboard_address=":0")
+    try:
+        enabled = cluster.client.run(_profiler_enabled)
+    finally:
+        cluster.close()
+    assert len(enabled) == 1
+    assert list(enabled.values()) == [os.environ.get(PROFILER_VARIABLE, "False").lower() in ("1", "true")]

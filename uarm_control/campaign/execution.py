@@ -32,6 +32,13 @@ __all__ = ["Cluster", "open_cluster", "run_on_cluster", "RunError"]
 DASHBOARD_PORT = 8787
 #: Dask priority of a checked run (higher runs first; every other run has 0).
 CHECKED_PRIORITY = 1
+#: Dask's setting of the workers' statistical profiler, as an environment variable: the local
+#: workers run without the profiler unless it is set (to ``True``). The profiler keeps its samples
+#: of the last ``distributed.admin.low-level-log-length`` (1 000) one-second cycles, which grew a
+#: worker by ≈ 0.16 MB a run through the nodes (+9.7 MB over 60 runs; without it +0.6 MB), up to
+#: ~100 MB. (A nanny hands its own configuration to its worker: it is set here, not in the worker's
+#: environment.)
+PROFILER_VARIABLE = "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"
 #: Environment of the local workers: one BLAS thread each (the cores are the workers').
 WORKER_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                       "NUMBA_NUM_THREADS": "1"}
@@ -62,9 +69,10 @@ class Cluster:
 def open_cluster(scheduler: str | None = None, workers: int | None = None,
                  dashboard_address: str | None = None) -> Cluster:
     """Connect to ``scheduler`` (``tcp://host:8786``) or start a ``LocalCluster`` of ``workers``
-    single-threaded worker processes (default: one per core). The local cluster's scheduler,
-    workers and dashboard (``dashboard_address``, default port 8787) listen on loopback only
-    unless ``UARM_NETWORK=open`` (:mod:`uarm_control.network`).
+    single-threaded worker processes (default: one per core), without Dask's statistical profiler
+    unless :data:`PROFILER_VARIABLE` is set (its history grows a worker by ≈ 0.16 MB a run). The
+    local cluster's scheduler, workers and dashboard (``dashboard_address``, default port 8787)
+    listen on loopback only unless ``UARM_NETWORK=open`` (:mod:`uarm_control.network`).
 
     Raises
     ------
@@ -78,6 +86,8 @@ def open_cluster(scheduler: str | None = None, workers: int | None = None,
     count = workers or os.cpu_count() or 1
     # spawn, whatever the user's Dask configuration says: a worker process starts clean
     dask.config.set({"distributed.worker.multiprocessing-method": "spawn"})
+    if PROFILER_VARIABLE not in os.environ:
+        dask.config.set({"distributed.worker.profile.enabled": False})
     host = None if network_open() else LOOPBACK
     if dashboard_address is None:
         dashboard_address = f"{host or ''}:{DASHBOARD_PORT}"
