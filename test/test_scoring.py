@@ -319,3 +319,29 @@ def test_cli_readings_print_the_contract_scores_beside_the_other_readings(synthe
     h, x = H_NS * 1e-9, math.pi / N
     sines = math.sin(4000 * x / 2) * math.sin(4001 * x / 2) / math.sin(x / 2)
     assert float(cells[5]) == pytest.approx(h * (A * sines + C * h * h * 4000 * 4001 * 8001 / 6), abs=5e-4)
+
+
+def test_fixed_margins_place_the_axes_at_the_inches_given():
+    """``figures.fixed_margins`` (the figures' layout instead of tight_layout): the grid's outer edges
+    at the given inches from the figure's edges, the gaps between axes as given; margins that leave
+    no room are refused."""
+    from matplotlib.figure import Figure
+
+    from uarm_control.figures import fixed_margins, text_width
+    figure = Figure(figsize=(10.0, 6.0))
+    axes = figure.subplots(2, 3)
+    fixed_margins(figure, left=0.8, right=0.2, bottom=0.5, top=0.6, wspace=0.4, hspace=0.3)
+    boxes = [[axis.get_position().transformed(figure.transFigure) for axis in row] for row in axes]
+    dpi = figure.dpi
+    assert boxes[0][0].x0 / dpi == pytest.approx(0.8) and 10.0 - boxes[0][2].x1 / dpi == pytest.approx(0.2)
+    assert boxes[1][0].y0 / dpi == pytest.approx(0.5) and 6.0 - boxes[0][0].y1 / dpi == pytest.approx(0.6)
+    assert (boxes[0][1].x0 - boxes[0][0].x1) / dpi == pytest.approx(0.4)
+    assert (boxes[0][0].y0 - boxes[1][0].y1) / dpi == pytest.approx(0.3)
+    with pytest.raises(ValueError, match="no room"):
+        fixed_margins(figure, left=5.0, right=5.0, bottom=0.5, top=0.5)
+    # the label estimate is an upper bound of what matplotlib draws for lowercase names
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    renderer = FigureCanvasAgg(figure).get_renderer()
+    for name in ("friction_coulomb[1]", "actuator_time_constant", "q3 reference"):
+        drawn = figure.text(0, 0, name, fontsize=6).get_window_extent(renderer).width / dpi
+        assert drawn <= text_width([name], 6) <= 1.6 * drawn
