@@ -206,6 +206,30 @@ def test_a_failed_self_check_stops_the_sweep_and_keeps_what_finished(tmp_path, m
     assert [run_key(r) for r in load_results(tmp_path / "results.json")[1]] == [(0, "ct", "none")]
 
 
+def test_a_cluster_started_early_is_closed_when_preparing_the_runs_fails(tmp_path, monkeypatch, design_file):
+    """With the design given the cluster starts while the runs are prepared: an error there must not
+    leave it running (the sweep's workers would outlive the command)."""
+    import uarm_control.campaign.execution as execution
+    import uarm_control.campaign.sweep as sweep
+    closed = []
+
+    class Cluster:
+        workers, dashboard = 1, ""
+
+        def close(self):
+            closed.append(True)
+
+    def broken_run(*args, **kwargs):
+        raise ValueError("a sample that makes no run")
+    monkeypatch.setattr(execution, "open_cluster", lambda *args: Cluster())
+    monkeypatch.setattr(sweep, "sweep_run", broken_run)
+    options = SweepOptions(output=tmp_path, samples=1, laws=("ct",), disturbances=("none",), seed=2,
+                           design_file=str(design_file), progress=False, report=False)
+    with pytest.raises(ValueError, match="makes no run"):
+        run_sweep(options, log=lambda m: None)
+    assert closed == [True]
+
+
 # -- sweeps ------------------------------------------------------------------------------------------------
 def _small(tmp_path: Path, design_file: Path, **kwargs) -> SweepOptions:
     return SweepOptions(output=tmp_path, samples=3, laws=("ct", "hinf"), disturbances=("td1",), seed=11,

@@ -138,13 +138,15 @@ class _FakeNode:
 class _FakeRecorder(_FakeNode):
     """A recorder whose messages arrive one per spin from a queue (a slow delivery)."""
 
-    def __init__(self, arrivals: list[tuple[str, int]], recorded: set[str]) -> None:
+    def __init__(self, arrivals: list[tuple[str, int]], recorded: set[str],
+                 republished: tuple[str, int] | None = None) -> None:
         super().__init__("uarm_recorder")
         self.arrivals, self.recorded, self.latest, self.received = list(arrivals), recorded, {}, 0
+        self.republished = republished  # once the arrivals are taken: the plant re-publishing its last state
 
     def take_one(self) -> None:
-        if self.arrivals:
-            topic, mark = self.arrivals.pop(0)
+        if self.arrivals or self.republished:
+            topic, mark = self.arrivals.pop(0) if self.arrivals else self.republished
             self.latest[topic] = mark
             self.received += 1
 
@@ -176,5 +178,9 @@ def test_a_run_ends_once_the_recorder_has_the_last_message_of_every_topic_it_rec
     _settle(executor, core, [recorder], stall_timeout=60.0)
     assert not recorder.arrivals and executor.spins == len(late)  # every message taken, and no spin more
     lost = _FakeRecorder(late[:-1], recorder.recorded)  # the final phase never arrives
+    with pytest.raises(RuntimeError, match="/uarm/controller/phase"):
+        _settle(_FakeExecutor(lost), core, [lost], stall_timeout=0.05)
+    # ... while the re-published last state keeps arriving: still a hang (messages come, nothing missing does)
+    lost = _FakeRecorder(late[:-1], recorder.recorded, republished=("/joint_states", 5_000_000_000))
     with pytest.raises(RuntimeError, match="/uarm/controller/phase"):
         _settle(_FakeExecutor(lost), core, [lost], stall_timeout=0.05)

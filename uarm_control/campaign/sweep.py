@@ -217,11 +217,29 @@ def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, pla
 
     With the design given, the cluster starts while the runs are prepared (≈ 0.35 s for 60); a
     design to synthesize comes first, as no thread may run while its solvers fork."""
-    from .execution import RunError, open_cluster, run_on_cluster
-    starter = ThreadPoolExecutor(max_workers=1, thread_name_prefix="uarm_sweep_cluster")
-    opening = None
-    if design_text is not None or all(law == COMPUTED_TORQUE for _, law, _ in missing):
-        opening = starter.submit(open_cluster, options.scheduler, options.workers, options.dashboard_address)
+    from .execution import open_cluster
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="uarm_sweep_cluster") as starter:
+        opening = None
+        if design_text is not None or all(law == COMPUTED_TORQUE for _, law, _ in missing):
+            opening = starter.submit(open_cluster, options.scheduler, options.workers, options.dashboard_address)
+        try:
+            tasks, design_text = _prepare(options, out, header, missing, design_text, nodes, log)
+        except BaseException:
+            if opening is not None and opening.exception() is None:  # started for nothing: close it
+                opening.result().close()
+            raise
+        t0 = time.perf_counter()
+        if opening is None:
+            opening = starter.submit(open_cluster, options.scheduler, options.workers, options.dashboard_address)
+        cluster = opening.result()
+    outcome.cluster_start_s = time.perf_counter() - t0
+    return _run_on(cluster, options, out, header, runs, plan, missing, tasks, design_text, outcome, log)
+
+
+def _prepare(options: SweepOptions, out: Path, header: dict, missing: list, design_text: str | None,
+             nodes: tuple[dict, dict, dict], log: Callable[[str], None]) -> tuple[list[SweepRun], str | None]:
+    """The tasks of ``missing`` (the checked ones marked), and the design's text (synthesized now if
+    none is given and a law needs one)."""
     bags = (out / "bags").resolve()
     checked = (checked_keys(missing, options.check_every, options.seed, law=lambda key: key[1])
                if options.through == DIRECT else set())
@@ -240,12 +258,15 @@ def _run_missing(options: SweepOptions, out: Path, header: dict, runs: list, pla
         atomic_write_text(out / DESIGN_FILE, design_text)
         header["design_sha256"] = digest(design_text)
         log(f"design: every phase and method in {time.perf_counter() - t0:.1f} s -> {out / DESIGN_FILE}")
-    t0 = time.perf_counter()
-    if opening is None:
-        opening = starter.submit(open_cluster, options.scheduler, options.workers, options.dashboard_address)
-    cluster = opening.result()
-    starter.shutdown()
-    outcome.cluster_start_s = time.perf_counter() - t0
+    return tasks, design_text
+
+
+def _run_on(cluster: Any, options: SweepOptions, out: Path, header: dict, runs: list, plan: list, missing: list,
+            tasks: list[SweepRun], design_text: str | None, outcome: SweepOutcome,
+            log: Callable[[str], None]) -> threading.Thread:
+    """Run ``tasks`` on ``cluster``, saving the results file after each arrival; returns the thread
+    closing the cluster (closed at once on an error)."""
+    from .execution import RunError, run_on_cluster
     try:
         outcome.workers, outcome.dashboard = cluster.workers, cluster.dashboard
         log(f"dask: {options.scheduler or 'LocalCluster'} with {cluster.workers} workers"

@@ -74,14 +74,14 @@ class RunOutcome:
 
 
 class _StallDetector:
-    """True once a counter has not moved for ``limit`` wall seconds."""
+    """True once a value (a counter, what is still missing) has not changed for ``limit`` wall seconds."""
 
     def __init__(self, limit: float) -> None:
         self.limit = float(limit)
-        self._value: int | None = None
+        self._value: object = None
         self._since = time.monotonic()
 
-    def stalled(self, value: int) -> bool:
+    def stalled(self, value: object) -> bool:
         now = time.monotonic()
         if value != self._value:
             self._value, self._since = value, now
@@ -95,10 +95,11 @@ def overrides(values: dict[str, Any]) -> list[Parameter]:
 
 
 class RecorderFactory:
-    """An ``extra_nodes`` factory: a recorder of every contract topic, labelled; :attr:`node` is the
-    recorder it made (its :meth:`~uarm_control.nodes.recorder.RecorderNode.close` returns the
-    summary, with the recording itself when kept in memory: ``bag`` ``None``, or ``keep_in_memory``
-    beside the bag)."""
+    """An ``extra_nodes`` factory: a recorder writing ``topics`` (default: every contract topic) to
+    ``bag`` (``None``: kept in memory; ``keep_in_memory``: a copy kept beside the bag), labelled (with
+    ``design_file``, the run's design file in ``custom_data``, which ``calibrate --bags`` reads).
+    :attr:`node` is the recorder it made: its :meth:`~uarm_control.nodes.recorder.RecorderNode.close`
+    returns the summary, with the recording itself when kept in memory."""
 
     def __init__(self, bag: Path | str | None, *, storage: str = "sqlite3", controller: str = "",
                  disturbance: str = "", design_file: str = "", keep_in_memory: bool = False,
@@ -120,14 +121,8 @@ class RecorderFactory:
         return self.node
 
 
-def recorder_factory(bag: Path | str | None, *, storage: str = "sqlite3", controller: str = "",
-                     disturbance: str = "", design_file: str = "", keep_in_memory: bool = False,
-                     topics: Sequence[str] = ()) -> RecorderFactory:
-    """An ``extra_nodes`` factory: a recorder writing ``topics`` (default: every contract topic) to ``bag``
-    (``None``: kept in memory; ``keep_in_memory``: a copy kept beside the bag), labelled (with
-    ``design_file``, the run's design file in ``custom_data``, which ``calibrate --bags`` reads)."""
-    return RecorderFactory(bag, storage=storage, controller=controller, disturbance=disturbance,
-                           design_file=design_file, keep_in_memory=keep_in_memory, topics=topics)
+#: The factory's name as a function (the harnesses' and tests' spelling).
+recorder_factory = RecorderFactory
 
 
 #: Spinning after a run for extra nodes that cannot say what they received (test probes), wall s.
@@ -145,8 +140,9 @@ def _settle(executor: Any, core: Sequence[Node], extra: Sequence[Node], stall_ti
     message the plant, disturbance and controller published (their ``last_marks``): a condition on
     what arrived, not on how long it took (delivery within one process is not immediate: a fixed
     15-ms wait lost the final phase of a run beside a parallel one). Nodes that cannot say what
-    they received get :data:`SETTLE_OTHERS` s of spinning. Raises ``RuntimeError`` when a recorder
-    has taken nothing for ``stall_timeout`` s while a last message is missing (the hang detector).
+    they received get :data:`SETTLE_OTHERS` s of spinning. Raises ``RuntimeError`` when what is
+    missing has not changed for ``stall_timeout`` s (the hang detector; not the recorder's message
+    count, which the plant's re-published last state keeps moving).
     """
     recorders = [node for node in extra if hasattr(node, "latest") and hasattr(node, "recorded")]
     if len(recorders) < len(extra):
@@ -165,11 +161,13 @@ def _settle(executor: Any, core: Sequence[Node], extra: Sequence[Node], stall_ti
         return sorted(out)
 
     stall = _StallDetector(stall_timeout)
-    while missing():
+    lacking = missing()
+    while lacking:
+        if stall.stalled(lacking):
+            raise RuntimeError(f"the recorder never received the last message on {', '.join(lacking)} "
+                               f"({stall_timeout:g} s without progress)")
         executor.spin_once(timeout_sec=SETTLE_SPIN)
-        if stall.stalled(sum(getattr(node, "received", 0) for node in recorders)):
-            raise RuntimeError(f"the recorder never received the last message on {', '.join(missing())} "
-                               f"and took nothing for {stall_timeout:g} s")
+        lacking = missing()
 
 
 def run_experiment(spec: RunSpec, *, domain_id: int,
