@@ -183,21 +183,27 @@ def test_a_direct_run_that_differs_from_the_nodes_by_one_ulp_stops_the_check(mon
         run_sweep_task(_run(0, "ct", "none", check=True))
 
 
+class _FakeCluster:
+    """What the sweep asks of a cluster it runs nothing on; counts its closes."""
+
+    workers, dashboard = 1, ""
+
+    def __init__(self) -> None:
+        self.closed = 0
+
+    def close(self) -> None:
+        self.closed += 1
+
+
 def test_a_failed_self_check_stops_the_sweep_and_keeps_what_finished(tmp_path, monkeypatch, design_file):
     """The cluster is replaced by one that returns a real record, then a run whose check failed."""
     import uarm_control.campaign.execution as execution
-
-    class Cluster:
-        workers, dashboard = 1, ""
-
-        def close(self):
-            pass
 
     def run_on_cluster(cluster, tasks, design_text, needs_design):
         yield run_sweep_task(tasks[0], design_text)
         yield execution.RunError(tasks[1], SelfCheckError("sample 0 ct/none: effort differs"))
         pytest.fail("the sweep went on after a failed self-check")
-    monkeypatch.setattr(execution, "open_cluster", lambda *args: Cluster())
+    monkeypatch.setattr(execution, "open_cluster", lambda *args: _FakeCluster())
     monkeypatch.setattr(execution, "run_on_cluster", run_on_cluster)
     options = SweepOptions(output=tmp_path, samples=3, laws=("ct",), disturbances=("none",), seed=2,
                            design_file=str(design_file), progress=False, report=False)
@@ -211,23 +217,17 @@ def test_a_cluster_started_early_is_closed_when_preparing_the_runs_fails(tmp_pat
     leave it running (the sweep's workers would outlive the command)."""
     import uarm_control.campaign.execution as execution
     import uarm_control.campaign.sweep as sweep
-    closed = []
-
-    class Cluster:
-        workers, dashboard = 1, ""
-
-        def close(self):
-            closed.append(True)
+    cluster = _FakeCluster()
 
     def broken_run(*args, **kwargs):
         raise ValueError("a sample that makes no run")
-    monkeypatch.setattr(execution, "open_cluster", lambda *args: Cluster())
+    monkeypatch.setattr(execution, "open_cluster", lambda *args: cluster)
     monkeypatch.setattr(sweep, "sweep_run", broken_run)
     options = SweepOptions(output=tmp_path, samples=1, laws=("ct",), disturbances=("none",), seed=2,
                            design_file=str(design_file), progress=False, report=False)
     with pytest.raises(ValueError, match="makes no run"):
         run_sweep(options, log=lambda m: None)
-    assert closed == [True]
+    assert cluster.closed == 1
 
 
 # -- sweeps ------------------------------------------------------------------------------------------------
