@@ -239,7 +239,8 @@ def test_cli_writes_table_json_csv_and_figures(synthetic_bags, tmp_path, capsys)
     assert rows[1]["controller"] == "h2" and rows[1]["paper_E_tau"] == "1.78"
     assert float(rows[0]["T_f"]) == pytest.approx(t_f)
     figures = sorted(p.name for p in (out / "figures").iterdir())
-    assert figures == ["comparison.png", "h2_none.png", "mu_td1_sqlite3.png"]
+    # per run, per controller (law_<law>.png, its runs overlaid like the seed's Figs. 4-7), the comparison
+    assert figures == ["comparison.png", "h2_none.png", "law_h2.png", "law_mu.png", "mu_td1_sqlite3.png"]
     for name in figures:
         assert (out / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in out.iterdir()) == ["figures", "scores.csv", "scores.json"]  # no temp files

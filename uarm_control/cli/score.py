@@ -35,7 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--json", metavar="PATH", help="write one record per bag: bag, controller, "
                                                         "disturbance, E_tau, L2_deg, L2_sq_deg, T_f, complete")
     parser.add_argument("--csv", metavar="PATH", help="write the same records as CSV")
-    parser.add_argument("--plot", metavar="DIR", help="write per-run figures and comparison.png to DIR")
+    parser.add_argument("--plot", metavar="DIR", help="write per-run figures, one per controller "
+                        "(law_<law>.png: its runs overlaid, like seed 000's Figs. 4-7) and comparison.png to DIR")
     parser.add_argument("--readings", action="store_true",
                         help="also print every reading of eq. 28 the seed leaves open: E_τ as Σ|τ_j| and ‖τ‖₂, "
                              "without the disturbance (the commands), to the end of T2 (4 s), of the 10-ms "
@@ -77,15 +78,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.csv:
         write_csv(args.csv, scores, paper=args.paper)
     if args.plot:
-        from ..scoring.plots import (  # matplotlib only when needed
-            figure_names,
-            plot_comparison,
-            plot_run,
-        )
+        from ..scoring.paper_figures import plot_laws  # matplotlib only when needed
+        from ..scoring.plots import figure_names, plot_comparison, plot_run
 
         directory = Path(args.plot)
         for run, score, name in zip(runs, scores, figure_names(runs)):
             plot_run(run, directory / name, score)
+        plot_laws(runs, directory)  # one per controller, its runs overlaid: law_<law>.png
         plot_comparison(scores, directory / "comparison.png", paper=args.paper)
     return 0
 

@@ -32,6 +32,7 @@ from ..recording.memory import MemoryBag
 from ..scoring import BagError, format_tables, load_run, score_run
 from ..scoring.bagdata import experiment_window
 from ..scoring.metrics import RunScore
+from ..scoring.paper_figures import plot_law_bags
 from ..scoring.plots import plot_comparison, plot_run
 from ..seed000 import SETPOINT_TOLERANCE_DEG, at_setpoints, final_error_deg
 from ..synthesis.design_file import design_to_dict, write_design_file
@@ -332,7 +333,8 @@ def run_study(options: StudyOptions, log: Callable[[str], None],
     tables = format_tables(scores, paper=True)
     scoring_time = sum(r["scoring_time_s"] for r in runs)
     figures = [Path(r["figure"]) for r in runs if "figure" in r]
-    if options.figures:
+    if options.figures:  # one figure per law (the seed's Figs. 4–7) from the bags plotted per run
+        figures = plot_law_bags([r["bag"] for r in runs if "figure" in r], out / "figures") + figures
         figures.append(plot_comparison(scores, out / "figures" / "comparison.png", paper=True))
     total = time.perf_counter() - wall0
     simulated = sum(r["plant_time_s"] or 0.0 for r in runs)
