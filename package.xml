@@ -21,6 +21,13 @@
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
   <exec_depend>python3-bokeh</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- launch/experiment.launch.py, launch/rig.launch.py (the 3-D view of urdf/uarm2.urdf) -->
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rviz2</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

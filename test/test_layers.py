@@ -12,8 +12,8 @@ PACKAGE = ROOT / "uarm_control"
 
 #: layer of each top-level module or sub-package (higher imports lower, never the reverse)
 LAYERS = {"contract": 0, "errors": 0, "wire": 0, "seed000": 0, "seed001": 0, "seed004": 0, "atomic": 0, "figures": 0,
-          "network": 0, "fastdds_localhost": 0, "kernels": 0, "progress": 0, "interrupts": 0,
-          "models": 1, "synthesis": 2,
+          "network": 0, "fastdds_localhost": 0, "kernels": 0, "progress": 0, "interrupts": 0, "launching": 0,
+          "models": 1, "urdf": 1, "synthesis": 2,
           "laws": 3, "sim": 3, "recording": 3, "scoring": 3,
           "experiment": 4, "fused_loop": 4, "nodes": 5, "harness": 6, "calibration": 6, "campaign": 6, "cli": 7}
 BELOW_NODES = sorted(name for name, layer in LAYERS.items() if layer < LAYERS["nodes"])
