@@ -1,6 +1,6 @@
 # uarm_controller defaults: seed 000's APA experiment (q(0) = 0 -> [30, 20, 10] deg, T1 = 0.5 s,
 # T2 = [2.0, 4.0] s, T_f = 5 s). Use: controller --ros-args --params-file config/controller.yaml -p law:=mu
-uarm_controller:
+/**/uarm_controller:
   ros__parameters:
     law: ct                      # ct, h2, hinf, h2hinf, mu
     design_file: ""              # design --json PATH; required for the robust laws

@@ -1,6 +1,6 @@
 # uarm_disturbance defaults: seed 000 eqs. 26-27 on joint 1 during phase 1.
 # Use: disturbance --ros-args --params-file config/disturbance.yaml -p profile:=td1
-uarm_disturbance:
+/**/uarm_disturbance:
   ros__parameters:
     profile: none                # none, td1 (eq. 26), td2 (eq. 27)
     joint: joint1

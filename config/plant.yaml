@@ -2,7 +2,7 @@
 # rig before calibration (study --rig default); the fitted rig is plant_calibrated.yaml.
 # Use: plant_sim --ros-args --params-file config/plant.yaml
 # Every value and its reason: docs/assumptions.md ("Emulated rig").
-uarm_plant:
+/**/uarm_plant:
   ros__parameters:
     model: uarm2
     joint_names: [joint1, joint2, joint3]

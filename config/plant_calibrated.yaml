@@ -13,7 +13,7 @@
 # uarm_plant fitted by calibrate (tables seed000, loss 0.3496 from 0.3777, 141 evaluations, 1278 s):
 # friction_coulomb[0,1,2] = 0.00435127, friction_breakaway_ratio[0,1,2] = 1.55494, friction_stribeck_velocity = 0.00973374, friction_viscous[0,1,2] = 0.000229312, encoder_resolution = 0.000382634, encoder_noise = 0.00039978, payload_mass = 0.0594276
 # Use: plant_sim --ros-args --params-file plant_calibrated.yaml
-uarm_plant:
+/**/uarm_plant:
   ros__parameters:
     model: uarm2
     joint_names: [joint1, joint2, joint3]

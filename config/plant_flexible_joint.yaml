@@ -1,7 +1,7 @@
 # uarm_plant running seed 004's non-linear flexible joint (Axelsson et al.): joints arm, motor
 # (both on the motor side of the gearbox); only the motor is actuated, limited to 20 N m.
 # Use: plant_sim --ros-args --params-file config/plant_flexible_joint.yaml
-uarm_plant:
+/**/uarm_plant:
   ros__parameters:
     model: flexible_joint
     joint_names: [arm, motor]

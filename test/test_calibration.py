@@ -13,7 +13,8 @@ import yaml
 from uarm_control.calibration.objective import noise_statistic, run_indexes
 from uarm_control.calibration.space import parse_fit
 from uarm_control.calibration.targets import table_cases
-from uarm_control.cli.calibrate import main as calibrate
+from uarm_control.cli.calibrate import main as calibrate_main
+from uarm_control.contract import PLANT_NODE, params_for
 from uarm_control.experiment import ExperimentParameters, run_without_ros
 from uarm_control.harness.config import experiment_parameters, rig_plant_parameters
 from uarm_control.harness.inprocess import RunSpec, recorder_factory, run_experiment
@@ -23,6 +24,14 @@ from uarm_control.scoring import load_run, score_run
 pytestmark = pytest.mark.xdist_group("calibration")
 
 BASE = ExperimentParameters(plant=rig_plant_parameters("default")).complete()[0]
+
+
+def calibrate(argv: list[str]) -> int:
+    """``calibrate`` from the clean rig (``--rig default``, BASE), the rig every bag and target of this
+    file is made on, as before ``--rig`` defaulted to the calibrated rig for every command."""
+    return calibrate_main(["--rig", "default", *argv])
+
+
 #: The rig the bags are recorded on, unknown to the calibration (its noise seed too).
 HIDDEN = {"friction_coulomb": [0.03, 0.03, 0.03], "command_delay": 3, "encoder_noise": 1.0e-4, "noise_seed": 12345}
 
@@ -86,7 +95,7 @@ def test_calibrate_bags_recovers_hidden_friction_delay_and_noise(hidden_bags, tm
                       "--refine-evaluations", "40", "--no-progress", "--workers", "2",
                       "--slice-points", "3", "--profile-points", "0",
                       "--time-limit", "1e9"]) == 0  # the budget decides, not the machine's speed
-    fitted = yaml.safe_load(out.read_text())["uarm_plant"]["ros__parameters"]
+    fitted = params_for(yaml.safe_load(out.read_text()), PLANT_NODE)
     report = json.loads(report_path.read_text())
     assert fitted["friction_coulomb"][0] == pytest.approx(HIDDEN["friction_coulomb"][0], rel=0.10), report
     assert fitted["command_delay"] == HIDDEN["command_delay"], report
@@ -120,7 +129,7 @@ def test_calibrate_reports_and_writes_a_held_parameter(hidden_bags, tmp_path, ca
     start = BASE["friction_stribeck_velocity"]
     assert f"friction_stribeck_velocity = {start:.6g} (held)" in printed
     assert report["parameters"]["friction_stribeck_velocity"]["held"] == start
-    fitted = yaml.safe_load(out.read_text())["uarm_plant"]["ros__parameters"]
+    fitted = params_for(yaml.safe_load(out.read_text()), PLANT_NODE)
     assert fitted["friction_stribeck_velocity"] == start
 
 
@@ -146,7 +155,7 @@ def test_calibrate_bags_recovers_each_joints_own_friction(tmp_path, domain_id):
                       "--json", str(report_path), "--max-evaluations", "45", "--refine-evaluations", "120",
                       "--no-progress", "--workers", "2", "--slice-points", "3", "--profile-points", "0",
                       "--time-limit", "1e9"]) == 0
-    fitted = yaml.safe_load(out.read_text())["uarm_plant"]["ros__parameters"]["friction_coulomb"]
+    fitted = params_for(yaml.safe_load(out.read_text()), PLANT_NODE)["friction_coulomb"]
     report = json.loads(report_path.read_text())
     np.testing.assert_allclose(fitted, HIDDEN_PER_JOINT["friction_coulomb"], rtol=PER_JOINT_RTOL, err_msg=str(report))
     assert fitted[1] < fitted[0] < fitted[2]  # the worn module and the stiff one told apart
@@ -221,7 +230,7 @@ def test_a_small_calibrate_tables_run_fits_tables_6_7_and_holds_table_8_out(tmp_
     assert report["loss"] <= report["start_loss"] and report["fit"] == ["friction_coulomb[0,1,2]"]
     entry = report["parameters"]["friction_coulomb[0,1,2]"]
     assert entry["bounds"][0] <= entry["fitted"] <= entry["bounds"][1]
-    fitted = yaml.safe_load(out.read_text())["uarm_plant"]["ros__parameters"]
+    fitted = params_for(yaml.safe_load(out.read_text()), PLANT_NODE)
     assert fitted["friction_coulomb"] == [entry["fitted"]] * 3
     run = run_without_ros(ExperimentParameters(plant=fitted))
     assert np.all(np.isfinite(run.position)) and sorted(p.name for p in out.parent.iterdir()) == ["report.json",

@@ -24,10 +24,12 @@ VALUES = [*contract.LAWS, *contract.DISTURBANCE_PROFILES, *contract.UARM_JOINTS,
           *contract.MODELS, contract.ARRAY_STAMP_PREFIX]
 #: a line that says why its literal is not the contract's name (e.g. the English word "none")
 ALLOW = "# not a contract name:"
-#: names searched inside every string (they cannot occur by accident)
-PATTERNS = [re.compile(rf"(?<![\w/]){re.escape(name)}(?![\w/])") for name in TOPICS + NODES + [
-    contract.RESET_SERVICE, contract.START_SERVICE, contract.ARRAY_STAMP_PREFIX]]
-PATTERNS.append(re.compile(r"/uarm/joint\d/(brake|motor)"))
+#: names searched inside every string (they cannot occur by accident), relative (``joint_states``)
+#: and as in the root namespace (``/joint_states``)
+_NAMES = TOPICS + NODES + [contract.RESET_SERVICE, contract.START_SERVICE, contract.ARRAY_STAMP_PREFIX]
+PATTERNS = [re.compile(rf"(?<![\w/]){re.escape(name)}(?![\w/])")
+            for name in {*_NAMES, *(contract.resolve(n) for n in TOPICS + SERVICES[:2])}]
+PATTERNS.append(re.compile(r"(?<![\w])/?uarm/joint\d/(brake|motor)"))
 
 #: the modules that define the names, and the seed's own data (its tables are keyed by them)
 OWNERS = {PACKAGE / "contract.py", PACKAGE / "seed000.py"}

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from uarm_control.contract import CONTROLLER_NODE, DISTURBANCE_NODE, PLANT_NODE
+from uarm_control.contract import CONTROLLER_NODE, DISTURBANCE_NODE, PLANT_NODE, params_for
 from uarm_control.experiment import (
     ExperimentParameters,
     build_experiment,
@@ -23,7 +23,7 @@ from uarm_control.sim.rig import RigSimulator
 
 
 def shipped(node: str, name: str) -> dict:
-    return yaml.safe_load((config_dir() / name).read_text())[node]["ros__parameters"]
+    return params_for(yaml.safe_load((config_dir() / name).read_text()), node)
 
 
 def test_node_defaults_equal_the_shipped_params_files_but_for_the_braked_joint():

@@ -60,7 +60,7 @@ def test_the_shipped_config_is_found_and_read():
 
 def test_a_params_file_without_the_nodes_section_is_refused(tmp_path):
     (tmp_path / NODE_FILES[PLANT_NODE]).write_text("other_node:\n  ros__parameters: {}\n")
-    with pytest.raises(ValueError, match="has no uarm_plant"):
+    with pytest.raises(ValueError, match="no section applies to node /uarm_plant"):
         node_parameters(PLANT_NODE, tmp_path)
 
 

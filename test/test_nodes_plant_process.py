@@ -17,9 +17,11 @@ from std_srvs.srv import SetBool, Trigger
 from uarm_control.contract import (
     CLOCK,
     DISTURBANCE,
+    PLANT_NODE,
     RESET_SERVICE,
     brake_service,
     motor_service,
+    params_for,
 )
 from uarm_control.harness.processes import stop_process
 from uarm_control.nodes.common import RELIABLE_QOS, ns_from_stamp, stamped_array
@@ -103,7 +105,7 @@ def test_plant_sim_rejects_bad_parameters_clearly(domain_id):
 def test_config_files_use_declared_parameters(config_file, model):
     """Every key in the shipped params files is a parameter of uarm_plant with the same type;
     config/plant.yaml equals the code defaults except the experiment's joint 3 brake."""
-    params = yaml.safe_load((CONFIG / config_file).read_text())["uarm_plant"]["ros__parameters"]
+    params = params_for(yaml.safe_load((CONFIG / config_file).read_text()), PLANT_NODE)
     specs = {spec.name: spec.default for spec in plant_parameter_specs(model)}
     specs["model"] = "uarm2"
     for name, value in params.items():

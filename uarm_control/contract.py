@@ -8,20 +8,23 @@ the package). Names marked *ours* are additions to the contract, documented in `
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
 
 # -- topics -----------------------------------------------------------------------------------------
-JOINT_STATES = "/joint_states"
-COMMANDS = "/effort_controller/commands"
-DISTURBANCE = "/uarm/disturbance"
-REFERENCE = "/uarm/controller/reference"
-PHASE = "/uarm/controller/phase"
+# Relative names: they resolve in the node's namespace (``/joint_states`` in the root namespace,
+# ``/rig2/joint_states`` under ``-r __ns:=/rig2``). ``/clock`` and ``/diagnostics`` are global, as in ROS.
+JOINT_STATES = "joint_states"
+COMMANDS = "effort_controller/commands"
+DISTURBANCE = "uarm/disturbance"
+REFERENCE = "uarm/controller/reference"
+PHASE = "uarm/controller/phase"
 CLOCK = "/clock"
 #: *Ours*: actuator status of the plant (brake / pending / motor per joint), transient local; its
 #: ``header.frame_id`` is ``"resets=<n>"``, the number of ``/uarm/reset`` calls so far.
-ACTUATORS = "/uarm/actuators"
+ACTUATORS = "uarm/actuators"
 ACTUATORS_RESETS_PREFIX = "resets="
 #: *Ours*: ``header.frame_id`` of a ``/uarm/controller/reference`` message, ``"phase=<n>"``: the phase
 #: the controller was in when it answered that state. The reference is stamped with the state it
@@ -30,6 +33,20 @@ ACTUATORS_RESETS_PREFIX = "resets="
 REFERENCE_PHASE_PREFIX = "phase="
 #: Health of the plant (rejected messages, emergency stop, overruns, watchdog trips).
 DIAGNOSTICS = "/diagnostics"
+
+
+def resolve(name: str, namespace: str = "/") -> str:
+    """The fully qualified name of a topic or service ``name`` in ``namespace``, as rcl resolves it.
+
+    >>> resolve(JOINT_STATES), resolve(JOINT_STATES, "/rig2"), resolve(CLOCK, "/rig2")
+    ('/joint_states', '/rig2/joint_states', '/clock')
+    """
+    if name.startswith("/"):
+        return name
+    if not namespace.startswith("/"):
+        raise ValueError(f"a namespace is absolute (starts with /), got {namespace!r}")
+    return f"{namespace.rstrip('/')}/{name}"
+
 
 #: ROS 2 type of each topic (``pkg/msg/Type``).
 TOPIC_TYPES: dict[str, str] = {
@@ -43,20 +60,20 @@ TOPIC_TYPES: dict[str, str] = {
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 
-# -- services ---------------------------------------------------------------------------------------
-RESET_SERVICE = "/uarm/reset"
+# -- services (relative, like the topics) ---------------------------------------------------------
+RESET_SERVICE = "uarm/reset"
 #: *Ours*: starts the experiment of a controller run with ``autostart:=false`` (std_srvs/Trigger).
-START_SERVICE = "/uarm/controller/start"
+START_SERVICE = "uarm/controller/start"
 
 
 def brake_service(joint: str) -> str:
     """``/uarm/<joint>/brake`` (std_srvs/SetBool): ``true`` engages, ``false`` releases."""
-    return f"/uarm/{joint}/brake"
+    return f"uarm/{joint}/brake"
 
 
 def motor_service(joint: str) -> str:
     """``/uarm/<joint>/motor`` (std_srvs/SetBool): enables / disables that joint's motor."""
-    return f"/uarm/{joint}/motor"
+    return f"uarm/{joint}/motor"
 
 
 # -- nodes ------------------------------------------------------------------------------------------
@@ -159,6 +176,47 @@ class ParameterSpec:
     name: str
     default: Any
     description: str
+
+
+def params_file_key(node: str) -> str:
+    """The key of ``node``'s section in a params file that applies in any namespace: ``/**/<node>``."""
+    return f"/**/{node}"
+
+
+def _key_pattern(key: str) -> re.Pattern[str]:
+    """rcl's params-file node key as a regex on a fully qualified node name: ``/**`` any number of
+    namespace levels (none too), ``*`` one name."""
+    parts = [part for part in key.strip("/").split("/") if part]
+    regex = "".join("(/[^/]+)*" if part == "**" else "/[^/]+" if part == "*" else "/" + re.escape(part)
+                    for part in parts)
+    return re.compile(regex or "/")
+
+
+def params_for(data: Any, node: str, namespace: str = "/") -> dict[str, Any]:
+    """The ``ros__parameters`` a params file (its YAML ``data``) gives node ``node`` in ``namespace``,
+    as ROS applies them: every section whose key matches (``/**``, ``/**/<node>``, ``<node>``, ...),
+    in file order, later ones overriding.
+
+    Raises
+    ------
+    ValueError
+        No section applies to the node, or a matching section has no ``ros__parameters`` mapping.
+    """
+    name = resolve(node, namespace)
+    found: dict[str, Any] = {}
+    matched = False
+    for key, section in (data.items() if isinstance(data, dict) else ()):
+        if not _key_pattern(str(key)).fullmatch(name):
+            continue
+        values = section.get("ros__parameters") if isinstance(section, dict) else None
+        if not isinstance(values, dict):
+            raise ValueError(f"section {key!r} has no ros__parameters mapping")
+        found.update(values)
+        matched = True
+    if not matched:
+        raise ValueError(f"no section applies to node {name} (keys: {', '.join(map(str, data or {}))}); "
+                         f"key it {params_file_key(node)!r}")
+    return found
 
 
 def parameter_defaults(specs: list[ParameterSpec] | tuple[ParameterSpec, ...]) -> dict[str, Any]:

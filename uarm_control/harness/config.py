@@ -16,6 +16,7 @@ from ..contract import (
     DISTURBANCE_NODE,
     FLEXIBLE_JOINT,
     PLANT_NODE,
+    params_for,
 )
 from ..experiment import ExperimentParameters
 
@@ -51,13 +52,19 @@ def config_dir() -> Path:
 
 def node_parameters(node: str, directory: Path | None = None, file: str | None = None) -> dict[str, Any]:
     """The ``ros__parameters`` of ``node`` in its shipped params file (``file``: another file of
-    the config folder, e.g. ``plant_chen2link.yaml``)."""
+    the config folder, e.g. ``plant_chen2link.yaml``), as ROS gives them to the node in the root
+    namespace (:func:`~uarm_control.contract.params_for`: ``/**/<node>``, ``/**`` or ``<node>``).
+
+    Raises
+    ------
+    ValueError
+        No section of the file applies to ``node``.
+    """
     path = (directory or config_dir()) / (file or NODE_FILES[node])
-    data = yaml.safe_load(path.read_text())
     try:
-        return dict(data[node]["ros__parameters"])
-    except (KeyError, TypeError):
-        raise ValueError(f"{path} has no {node}: ros__parameters section") from None
+        return params_for(yaml.safe_load(path.read_text()), node)
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
 
 
 #: ``--rig`` names: the shipped params file of each (``ideal``: the default file with ``ideal: true``).

@@ -61,14 +61,9 @@ from ..contract import (
     PLANT_NODE,
     REALTIME,
     RESET_SERVICE,
+    resolve,
 )
-from ..sim.lockstep import (
-    AnswerVerdict,
-    LockstepRules,
-    actuator_status,
-    checked_command,
-    checked_disturbance,
-)
+from ..sim.lockstep import AnswerVerdict, LockstepRules, actuator_status, checked_command, checked_disturbance
 from ..sim.parameters import MODEL_PARAMETER, plant_parameter_specs, rig_from
 from ..wire import JointStateWriter, clock_bytes
 from .common import (
@@ -304,7 +299,8 @@ class PlantNode(ContractNode, RealtimeStepping):
     def _publish_diagnostics(self) -> None:
         publishers = self._command_sub.get_publisher_count()
         if publishers > 1 and publishers != self.command_publishers:
-            self.get_logger().warning(f"{publishers} publishers on {COMMANDS}: their answers interleave")
+            self.get_logger().warning(f"{publishers} publishers on {self._command_sub.topic_name}: "
+                                      "their answers interleave")
         self.command_publishers = publishers
         with self.lock:
             status = self.diagnostics()
@@ -316,7 +312,8 @@ class PlantNode(ContractNode, RealtimeStepping):
     # -- inputs ---------------------------------------------------------------------------------------
     def _reject(self, topic: str, error: Exception) -> None:
         self.rejected[topic] += 1
-        self.get_logger().error(f"rejected message on {topic}: {error}", throttle_duration_sec=1.0)
+        self.get_logger().error(f"rejected message on {resolve(topic, self.get_namespace())}: {error}",
+                                throttle_duration_sec=1.0)
 
     def _on_command(self, data: bytes) -> None:
         try:

@@ -23,7 +23,17 @@ from ..contract import ARRAY_STAMP_PREFIX, REFERENCE_PHASE_PREFIX, RESET_SERVICE
 from ..errors import UarmError
 from ..recording.memory import MemoryBag
 from ..recording.metadata import read_custom_data
-from ..recording.topics import CLOCK, COMMANDS, CONTRACT_BY_NAME, DISTURBANCE, JOINT_STATES, PHASE, REFERENCE
+from ..recording.topics import (
+    CLOCK,
+    COMMANDS,
+    CONTRACT_BY_NAME,
+    DISTURBANCE,
+    JOINT_STATES,
+    PHASE,
+    REFERENCE,
+    bag_namespace,
+    root_name,
+)
 from ..recording.writer import STATE_KEY
 
 
@@ -191,8 +201,29 @@ class _MemoryReader:
         pass
 
 
+class _RootNamedReader:
+    """A rosbags reader of a bag recorded in a namespace (``/rig2/joint_states``, ...) whose contract
+    topics :func:`load_run` sees by their root names (``/joint_states``)."""
+
+    def __init__(self, reader: Any, namespace: str) -> None:
+        self._reader = reader
+        self.connections = [_Connection(root_name(c.topic, namespace), c.msgtype, c.msgcount)
+                            for c in reader.connections]
+        self._original = {id(new): old for new, old in zip(self.connections, reader.connections)}
+
+    def messages(self, connections: Sequence[_Connection]) -> Iterator[tuple[_Connection, int, bytes]]:
+        originals = [self._original[id(c)] for c in connections]
+        renamed = {id(old): new for new, old in zip(connections, originals)}
+        for connection, timestamp, data in self._reader.messages(connections=originals):
+            yield renamed[id(connection)], timestamp, data
+
+    def close(self) -> None:
+        self._reader.close()
+
+
 def _open_reader(bag: Path | str | MemoryBag) -> tuple[str, dict[str, str], Any]:
-    """``(name, custom_data, reader)`` of a bag directory or a recording kept in memory."""
+    """``(name, custom_data, reader)`` of a bag directory or a recording kept in memory; a bag
+    recorded in a namespace is read by the root names of its contract topics."""
     if isinstance(bag, MemoryBag):
         return bag.name, dict(bag.custom_data), _MemoryReader(bag)
     path = Path(bag)
@@ -202,7 +233,12 @@ def _open_reader(bag: Path | str | MemoryBag) -> tuple[str, dict[str, str], Any]
         reader.open()
     except Exception as error:
         raise BagError(f"{bag}: not a readable rosbag2 bag: {error}") from None
-    return str(bag), custom, reader
+    try:
+        namespace = bag_namespace(c.topic for c in reader.connections)
+    except ValueError as error:
+        reader.close()
+        raise BagError(f"{bag}: {error}; score one rig per bag") from None
+    return str(bag), custom, (reader if namespace == "/" else _RootNamedReader(reader, namespace))
 
 
 def load_run(bag: Path | str | MemoryBag, *,
