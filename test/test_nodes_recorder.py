@@ -31,12 +31,19 @@ from uarm_control.contract import (
     JOINT_STATES,
     PHASE,
     REFERENCE,
+    TOPIC_TYPES,
+    resolve,
 )
 from uarm_control.nodes.common import LATCHED_QOS, stamp_from_ns, stamped_array
 from uarm_control.nodes.recorder import RecorderNode, drain
 from uarm_control.recording import STATE_KEY, WORK_DIR, RecordingError
 
 NAMES = ["joint1", "joint2", "joint3"]
+#: The topics as recorded in the root namespace (the bag's names).
+JOINT_STATES, COMMANDS, DISTURBANCE, PHASE, REFERENCE = (resolve(name) for name in (
+    JOINT_STATES, COMMANDS, DISTURBANCE, PHASE, REFERENCE))
+#: Every contract topic, /clock included (recorded only when asked).
+EVERY_TOPIC = list(TOPIC_TYPES)
 #: Test publishers keep everything until acknowledged, so nothing is lost before the recorder.
 DEEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20000, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
@@ -91,9 +98,9 @@ class Publishers(Node):
             if witness:
                 self.create_subscription(cls, topic, self.witnessed[topic].append, qos, raw=True)
 
-    def matched(self) -> bool:
-        """The recorder (besides our own witnesses) subscribes every topic."""
-        return all(p.get_subscription_count() > self._own for p in self.all)
+    def matched(self, clock: bool = False) -> bool:
+        """The recorder (besides our own witnesses) subscribes every topic (/clock if asked)."""
+        return all(p.get_subscription_count() > self._own for p in self.all if clock or p is not self.clock)
 
 
 @pytest.fixture
@@ -109,8 +116,9 @@ def test_in_process_recorder_stamps_and_passes_bytes_through(harness, tmp_path):
     bag = tmp_path / "inproc"
     recorder = harness.add(RecorderNode(context=harness.context, parameter_overrides=[
         Parameter("output", value=str(bag)), Parameter("controller", value="hinf"),
-        Parameter("disturbance", value="td2"), Parameter("metadata", value=["design_file=d.json"])]))
-    assert harness.spin_until(pubs.matched, 20), "recorder subscriptions not matched"
+        Parameter("disturbance", value="td2"), Parameter("metadata", value=["design_file=d.json"]),
+        Parameter("topics", value=EVERY_TOPIC)]))
+    assert harness.spin_until(lambda: pubs.matched(clock=True), 20), "recorder subscriptions not matched"
     assert harness.spin_until(lambda: recorder.received >= 1, 10), "latched phase not received"
     expected = [("/uarm/controller/phase", 0, UInt8(data=1))]
     for k in range(30):  # one lockstep step at a time, so cross-topic order is known
@@ -292,7 +300,7 @@ def rclpy_duration(seconds: float):
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
 def test_sigkill_loses_at_most_the_last_two_seconds(domain_id, harness, tmp_path, storage):
     bag = tmp_path / "kill"
-    process = start_recorder(domain_id, f"output:={bag}", f"storage:={storage}")
+    process = start_recorder(domain_id, f"output:={bag}", f"storage:={storage}", "split_seconds:=1.0")
     try:
         pubs = harness.add(Publishers(harness.context))
         assert harness.spin_until(pubs.matched, 30), "the recorder process did not subscribe"

@@ -37,14 +37,19 @@ from uarm_control.recording.cdr import (
 from uarm_control.recording.memory import MEMORY
 from uarm_control.recording.metadata import read_custom_data
 from uarm_control.recording.recorder import RUN_STATE_KEY
+from uarm_control.recording.topics import DEFAULT_TOPICS, contract_name
 
 NAMES = ["joint1", "joint2", "joint3"]
 
 
 def test_recorded_topics_are_the_contract_topics_with_their_types():
-    assert [s.name for s in CONTRACT_TOPICS] == [contract.JOINT_STATES, contract.COMMANDS, contract.DISTURBANCE,
-                                                 contract.REFERENCE, contract.PHASE, contract.CLOCK]
-    assert all(s.msgtype == contract.TOPIC_TYPES[s.name] for s in CONTRACT_TOPICS)
+    # named as in the root namespace, as INTERFACES.md's table lists them
+    assert [s.name for s in CONTRACT_TOPICS] == ["/joint_states", "/effort_controller/commands", "/uarm/disturbance",
+                                                 "/uarm/controller/reference", "/uarm/controller/phase",
+                                                 "/uarm/actuators", "/diagnostics", "/clock"]
+    assert all(s.msgtype == contract.TOPIC_TYPES[contract_name(s.name)] for s in CONTRACT_TOPICS)
+    # by default every one but /clock (ros2 bag play --clock publishes its own)
+    assert [s.name for s in DEFAULT_TOPICS] == [s.name for s in CONTRACT_TOPICS][:-1]
     # the types are ROS's own: each imports as an rclpy message class of that name
     for spec in CONTRACT_TOPICS:
         package, _, name = spec.msgtype.split("/")
@@ -52,11 +57,15 @@ def test_recorded_topics_are_the_contract_topics_with_their_types():
 
 
 def test_topic_entries():
-    assert parse_topics([]) == CONTRACT_TOPICS
+    assert parse_topics([]) == DEFAULT_TOPICS
     assert parse_topics(["/clock"])[0].plant_clock
     assert parse_topics(["/x:std_msgs/msg/String"]) == (TopicSpec("/x", "std_msgs/msg/String"),)
-    for bad in (["/nope"], ["joint_states"], ["/x:String"], ["/clock", "/clock"],
-                ["/joint_states:std_msgs/msg/UInt8"]):
+    # a contract topic by its relative or its root name; a relative user topic resolves in the namespace
+    assert parse_topics(["joint_states"]) == parse_topics(["/joint_states"])
+    assert parse_topics(["x:std_msgs/msg/String"])[0].in_namespace("/rig2").name == "/rig2/x"
+    assert parse_topics(["/x:std_msgs/msg/String"])[0].in_namespace("/rig2").name == "/x"
+    for bad in (["/nope"], ["nope"], ["/x:String"], ["/clock", "/clock"], ["joint_states", "/joint_states"],
+                ["/joint_states:std_msgs/msg/UInt8"], ["/"], ["//x:std_msgs/msg/String"]):
         with pytest.raises(ValueError):
             parse_topics(bad)
 
@@ -262,18 +271,19 @@ def entries_of(bag: Path) -> list[tuple[str, int, bytes]]:
 
 
 def test_plant_time_base(tmp_path):
-    recorder = BagRecorder(tmp_path / "plant", custom_data={"disturbance": "td1"}, fsync=False)
+    recorder = BagRecorder(tmp_path / "plant", CONTRACT_TOPICS, custom_data={"disturbance": "td1"}, fsync=False)
     latched = phase(0)
     assert recorder.record("/uarm/controller/phase", latched) is None  # no plant time yet: held
     assert recorder.record("/joint_states", joint_state(5_000_000, NAMES, [0.0] * 3, None, [0.0] * 3)) == 5_000_000
     assert recorder.record("/effort_controller/commands", float_array([0.1, 0, 0])) == 5_000_000
-    assert recorder.record(contract.DISTURBANCE,
+    assert recorder.record(contract.resolve(contract.DISTURBANCE),
                            float_array([0.5, 0, 0], contract.ARRAY_STAMP_PREFIX + "5000000")) == 5_000_000
-    assert recorder.record(contract.DISTURBANCE, float_array([0.5, 0, 0])) == 5_000_000  # unstamped: latest
+    unstamped = float_array([0.5, 0, 0])
+    assert recorder.record(contract.resolve(contract.DISTURBANCE), unstamped) == 5_000_000  # unstamped: the latest
     assert recorder.record("/clock", clock(6_000_000)) == 6_000_000
     assert recorder.record("/uarm/controller/reference", joint_state(4_000_000, ["joint2"], [0.1])) == 4_000_000
     # malformed content never raises: the latest plant time, counted
-    assert recorder.record(contract.DISTURBANCE,
+    assert recorder.record(contract.resolve(contract.DISTURBANCE),
                            float_array([0.5, 0, 0], contract.ARRAY_STAMP_PREFIX + "later")) == 6_000_000
     assert recorder.record("/joint_states", b"\x00\x01\x00\x00") == 6_000_000
     summary = recorder.close()
@@ -293,7 +303,7 @@ def test_held_messages_without_any_plant_time_are_written_at_zero(tmp_path):
 
 
 def test_receive_time_base(tmp_path):
-    recorder = BagRecorder(tmp_path / "rx", time_base="receive", fsync=False)
+    recorder = BagRecorder(tmp_path / "rx", CONTRACT_TOPICS, time_base="receive", fsync=False)
     assert recorder.record("/joint_states", joint_state(5, NAMES, [0.0] * 3), receive_ns=777) == 777
     recorder.close()
     assert metadata(tmp_path / "rx")["custom_data"]["time_base"] == "receive"
@@ -303,12 +313,12 @@ def test_the_background_recorder_writes_what_the_recorder_writes_in_order(tmp_pa
     """The node's writer thread: the same entries (plain sqlite3 read) as recording directly,
     splits included, errors reported instead of raised, everything queued written by close."""
     stream = [(topic, data) for topic, _, data in sample_messages(400)] + [("/uarm/controller/phase", phase(3))]
-    direct = BagRecorder(tmp_path / "direct", fsync=False, split_seconds=3600)
+    direct = BagRecorder(tmp_path / "direct", CONTRACT_TOPICS, fsync=False, split_seconds=3600)
     for topic, data in stream:
         direct.record(topic, data)
     direct.close()
     errors = []
-    background = BackgroundRecorder(BagRecorder(tmp_path / "thread", fsync=False, split_seconds=3600),
+    background = BackgroundRecorder(BagRecorder(tmp_path / "thread", CONTRACT_TOPICS, fsync=False, split_seconds=3600),
                                     on_error=lambda what, error: errors.append((what, type(error))))
     for k, (topic, data) in enumerate(stream):
         background.record(topic, data)
@@ -337,8 +347,8 @@ def test_a_recording_kept_in_memory_holds_what_its_bag_holds_and_reads_back_as_t
     stream.insert(805, ("/uarm/controller/reference", joint_state(150_000_000, ["joint2"], [0.2])))
     stream.append(("/uarm/controller/phase", phase(3)))
     labels = {"controller": "h2", "disturbance": "td1"}
-    on_disk = BagRecorder(tmp_path / "bag", fsync=False, split_seconds=3600, custom_data=labels)
-    in_memory = BagRecorder("<memory>", storage=MEMORY, split_seconds=3600, custom_data=labels)
+    on_disk = BagRecorder(tmp_path / "bag", CONTRACT_TOPICS, fsync=False, split_seconds=3600, custom_data=labels)
+    in_memory = BagRecorder("<memory>", CONTRACT_TOPICS, storage=MEMORY, split_seconds=3600, custom_data=labels)
     for topic, data in stream:
         on_disk.record(topic, data)
         in_memory.record(topic, data)
@@ -391,3 +401,25 @@ def test_the_bag_says_how_far_its_run_got(tmp_path, phases, state):
     recorder.record("/uarm/controller/phase", b"\x00\x01")  # malformed: stored, says nothing
     recorder.close()
     assert read_custom_data(tmp_path / "bag")[RUN_STATE_KEY] == state
+
+
+def test_a_re_published_state_is_recorded_once_and_a_run_is_one_file(tmp_path):
+    """issue 22: a lockstep plant re-publishes its waiting state (same bytes, same stamp); the bag
+    holds one /joint_states per step, and unless asked one storage file however long the run."""
+    now = [0.0]
+    recorder = BagRecorder(tmp_path / "bag", CONTRACT_TOPICS, fsync=False, clock=lambda: now[0])
+    for k in range(50):
+        state = joint_state(k * 1_000_000, NAMES, [k * 1e-3, 0.0, 0.0], None, [0.0] * 3)
+        for _ in range(1 + k % 3):  # re-published 0, 1 or 2 times
+            recorder.record("/joint_states", state)
+            recorder.record("/clock", clock(k * 1_000_000))
+            now[0] += 0.4  # wall seconds pass: 60 s in all
+            recorder.tick()
+    # the same stamp with other content is not a re-publication: kept (scoring then refuses the bag)
+    assert recorder.record("/joint_states", joint_state(49_000_000, NAMES, [9.0, 0, 0], None, [0.0] * 3)) == 49_000_000
+    summary = recorder.close()
+    assert summary.counts["/joint_states"] == 51 and summary.counts["/clock"] == 50
+    assert summary.republished == 2 * sum(k % 3 for k in range(50))  # states and clock, each repeat
+    assert len(summary.files) == 1
+    stamps = [t for topic, t, _ in entries_of(tmp_path / "bag") if topic == "/joint_states"]
+    assert stamps == [k * 1_000_000 for k in range(50)] + [49_000_000]

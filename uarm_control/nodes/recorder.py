@@ -4,8 +4,10 @@ A thin shell over :class:`uarm_control.recording.BagRecorder`, run on its own wr
 (:class:`~uarm_control.recording.BackgroundRecorder`: opening and closing sqlite3 splits takes
 ≈ 0.2 s of disk syncs, which must not stall the executor): one raw subscription per topic (CDR
 bytes passed through, never re-serialized) whose callback only queues the bytes, a steady-clock
-timer that closes a split every ``split_seconds``, and a ``main`` that on SIGINT / SIGTERM first
-takes what is still queued, then closes the bag. Bag layout, time base and crash safety: ``docs/recording.md``.
+timer that closes a split every ``split_seconds`` if asked (default: one file per bag), and a
+``main`` that on SIGINT / SIGTERM first takes what is still queued, then closes the bag. The
+contract's topics are recorded in the node's namespace (``/rig2/joint_states`` under
+``-r __ns:=/rig2``), under the names they have there. Bag layout, time base and crash safety: ``docs/recording.md``.
 """
 from __future__ import annotations
 
@@ -22,9 +24,8 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..contract import RECORDER_NODE, ParameterSpec
+from ..contract import CLOCK, RECORDER_NODE, TOPIC_TYPES, ParameterSpec
 from ..recording import (
-    CONTRACT_TOPICS,
     STORAGES,
     BackgroundRecorder,
     BagRecorder,
@@ -35,6 +36,7 @@ from ..recording import (
 )
 from ..recording.cdr import MARKED_TOPICS, message_mark
 from ..recording.memory import MEMORY
+from ..recording.topics import contract_name
 from .common import ContractNode, declare_parameters, refuse_undeclared_overrides, run_node
 
 NODE_NAME = RECORDER_NODE
@@ -42,13 +44,15 @@ NODE_NAME = RECORDER_NODE
 RECORDER_PARAMETERS = [
     ParameterSpec("output", "", "bag directory to create (must not exist); '' = uarm_<date-time> here"),
     ParameterSpec("storage", "sqlite3", "sqlite3 or mcap"),
-    ParameterSpec("topics", [spec.name for spec in CONTRACT_TOPICS],
-                  "topics to record: contract names, or '/name:pkg/msg/Type' for any other"),
+    ParameterSpec("topics", [name for name in TOPIC_TYPES if name != CLOCK],
+                  f"topics to record: contract names (in this node's namespace; add {CLOCK} to record it), "
+                  "or '/name:pkg/msg/Type' for any other"),
     ParameterSpec("controller", "", "label written to custom_data (score's 'controller'), e.g. h2"),
     ParameterSpec("disturbance", "", "label written to custom_data (score's 'disturbance'): none, td1, td2"),
     ParameterSpec("time_base", "plant", "bag timestamps: plant (message stamp / latest plant time) or receive"),
-    ParameterSpec("split_seconds", 1.0,
-                  "close a storage file at least this often (wall s): a SIGKILL loses at most this"),
+    ParameterSpec("split_seconds", 0.0,
+                  "0: one storage file per bag; else close a file at least this often (wall s): a SIGKILL "
+                  "loses at most this"),
     ParameterSpec("queue_depth", 5000, "subscription history depth per topic (Fast DDS caps a reader at 5000 samples)"),
     ParameterSpec("fsync", True, "flush each closed file to disk (power-loss safety)"),
 ]
@@ -136,7 +140,8 @@ class RecorderNode(ContractNode):
             extra = parse_metadata(self.get_parameter("metadata").value)
         except ParameterUninitializedException:
             extra = {}
-        topics = parse_topics([t for t in p["topics"] if t.strip()])
+        namespace = self.get_namespace()
+        topics = tuple(spec.in_namespace(namespace) for spec in parse_topics([t for t in p["topics"] if t.strip()]))
         classes = {spec.name: message_class(spec.msgtype) for spec in topics}
         depth = int(p["queue_depth"])
         if depth < 1:
@@ -153,18 +158,21 @@ class RecorderNode(ContractNode):
         #: Messages received (all topics), and callbacks that failed (logged).
         self.received = 0
         self._last_data: dict[str, bytes] = {}
-        #: The topics recorded.
-        self.recorded = frozenset(spec.name for spec in topics)
+        #: The contract's name of each recorded contract topic (``joint_states``: what the nodes
+        #: mark, :attr:`latest`), and the topics recorded by those names.
+        self._contract = {spec.name: name for spec in topics if (name := contract_name(spec.name, namespace))}
+        self.recorded = frozenset(self._contract.values())
         self.errors = 0
         self.summary: RecordingSummary | None = None
         for spec in topics:
             self.create_subscription(classes[spec.name], spec.name, partial(self._on_message, spec.name),
                                      subscription_qos(spec, depth), raw=True)
-        tick = min(0.1, float(p["split_seconds"]) / 4.0)
-        self.create_timer(tick, self._on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        split = float(p["split_seconds"])
+        self.create_timer(min(0.1, split / 4.0) if split > 0 else 0.1, self._on_tick,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"recording {[s.name for s in topics]} to {self.recorder.path} ({MEMORY if in_memory else p['storage']}, "
-            f"time base {p['time_base']}, a file closed every {float(p['split_seconds']):g} s)")
+            f"time base {p['time_base']}, " + (f"a file closed every {split:g} s)" if split > 0 else "one file)"))
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received += 1
@@ -179,8 +187,11 @@ class RecorderNode(ContractNode):
         """Per recorded contract topic, the :func:`~uarm_control.recording.cdr.message_mark` of the last
         message received (read when asked: nothing per message): an in-process harness waits until it
         is the last one the nodes published."""
-        marks = {topic: message_mark(topic, data) for topic, data in self._last_data.items()
-                 if topic in MARKED_TOPICS}
+        marks: dict[str, int | None] = {}
+        for topic, data in self._last_data.items():
+            name = self._contract.get(topic)
+            if name in MARKED_TOPICS:
+                marks[name] = message_mark(name, data)
         return {topic: mark for topic, mark in marks.items() if mark is not None}
 
     def _write_failed(self, what: str, error: Exception) -> None:
@@ -206,7 +217,8 @@ class RecorderNode(ContractNode):
             self.summary = self.recorder.close()
             counts = ", ".join(f"{topic} {n}" for topic, n in self.summary.counts.items())
             self.get_logger().info(f"closed {self.summary.path}: {self.summary.message_count} messages "
-                                   f"in {len(self.summary.files)} files ({counts}); "
+                                   f"in {len(self.summary.files)} files ({counts}); re-published states "
+                                   f"not repeated {self.summary.republished}, "
                                    f"stamp fallbacks {self.summary.stamp_fallbacks}, errors {self.errors}")
         return self.summary
 

@@ -5,7 +5,7 @@ every message, and what an in-process study or a test uses directly::
 
     recorder = BagRecorder("out/h2_td1", storage="sqlite3",
                            custom_data={"controller": "h2", "disturbance": "td1"})
-    recorder.record("/joint_states", raw_bytes)     # from a raw subscription
+    recorder.record("/joint_states", raw_bytes)     # from a raw subscription (the topic as recorded)
     recorder.tick()                                 # now and then: closes a due split
     summary = recorder.close()
 """
@@ -21,7 +21,7 @@ from .. import contract
 from ..wire import MalformedMessage, read_uint8
 from .memory import MEMORY, MemoryBag, MemoryBagWriter
 from .timebase import PlantTimeBase, make_time_base
-from .topics import CONTRACT_TOPICS, StampSource, TopicSpec
+from .topics import DEFAULT_TOPICS, StampSource, TopicSpec
 from .writer import RecordingError, SplitBagWriter
 
 #: Headerless messages held while no plant time is known yet (beyond: stamped 0).
@@ -45,6 +45,10 @@ class RecordingSummary:
         plus headerless ones written at stamp 0 because no plant time was ever seen.
     memory
         The recording itself when it was kept in memory (``storage="memory"``), else ``None``.
+    republished
+        Messages not written because they repeat the last one of their plant-time topic byte for
+        byte: a lockstep plant re-publishes its state while it waits (same stamp), so a bag holds
+        one ``/joint_states`` message per step.
     """
 
     path: Path
@@ -52,6 +56,7 @@ class RecordingSummary:
     files: tuple[str, ...]
     stamp_fallbacks: int
     memory: MemoryBag | None = None
+    republished: int = 0
 
     @property
     def message_count(self) -> int:
@@ -89,7 +94,8 @@ class BagRecorder:
     path
         Bag directory to create (must not exist).
     topics
-        Topics to record (default: every contract topic).
+        Topics to record, named as they are to be recorded (default:
+        :data:`~uarm_control.recording.topics.DEFAULT_TOPICS`, every contract topic but ``/clock``).
     storage
         ``sqlite3`` or ``mcap``; or ``memory`` (:data:`~uarm_control.recording.memory.MEMORY`): no
         bag on disk, the messages kept for :attr:`RecordingSummary.memory` (``path`` is a label).
@@ -113,9 +119,9 @@ class BagRecorder:
         Unknown time base.
     """
 
-    def __init__(self, path: Path | str, topics: Sequence[TopicSpec] = CONTRACT_TOPICS, *,
+    def __init__(self, path: Path | str, topics: Sequence[TopicSpec] = DEFAULT_TOPICS, *,
                  storage: str = "sqlite3", time_base: str = "plant",
-                 custom_data: Mapping[str, str] | None = None, split_seconds: float = 1.0,
+                 custom_data: Mapping[str, str] | None = None, split_seconds: float = 0.0,
                  fsync: bool = True, clock: Callable[[], float] = time.monotonic,
                  keep_in_memory: bool = False) -> None:
         self.time_base = make_time_base(time_base)
@@ -123,13 +129,13 @@ class BagRecorder:
         if isinstance(self.time_base, PlantTimeBase):
             headerless = [s.name for s in topics if s.stamp is not StampSource.HEADER]
             if headerless and not any(s.plant_clock for s in topics):
-                raise RecordingError(f"time_base 'plant' stamps {headerless} with the latest plant time, "
-                                     f"but neither {contract.JOINT_STATES} nor {contract.CLOCK} is recorded: "
-                                     f"add one of them or use time_base 'receive'")
+                raise RecordingError(f"time_base 'plant' stamps {headerless} with the latest plant time, but "
+                                     f"neither {contract.resolve(contract.JOINT_STATES)} nor {contract.CLOCK} is "
+                                     f"recorded: add one of them or use time_base 'receive'")
         data = {"time_base": self.time_base.name, "split_seconds": f"{split_seconds:g}",
                 "recorder": f"uarm_control {_package_version()}"}
         data.update({str(k): str(v) for k, v in (custom_data or {}).items()})
-        if contract.PHASE in self.topics:
+        if any(spec.run_phase for spec in topics):
             data[RUN_STATE_KEY] = run_state(None)
         self.writer: SplitBagWriter | MemoryBagWriter = (
             MemoryBagWriter(path, tuple(topics), custom_data=data) if storage == MEMORY else
@@ -142,6 +148,9 @@ class BagRecorder:
         self.counts = {name: 0 for name in self.topics}
         self._pending: list[tuple[str, bytes | memoryview]] = []
         self._late_zero = 0
+        #: See :attr:`RecordingSummary.republished`.
+        self.republished = 0
+        self._last_plant: dict[str, bytes] = {}
 
     @property
     def path(self) -> Path:
@@ -173,7 +182,8 @@ class BagRecorder:
         Returns
         -------
         int or None
-            The bag timestamp, or ``None`` if the message waits for the first plant time.
+            The bag timestamp, or ``None`` if the message waits for the first plant time or
+            repeats the last one on its plant-time topic (not written, :attr:`republished`).
 
         Raises
         ------
@@ -183,6 +193,11 @@ class BagRecorder:
         spec = self.topics.get(topic)
         if spec is None:
             raise RecordingError(f"topic {topic!r} is not recorded (recording {sorted(self.topics)})")
+        if spec.plant_clock:
+            if self._last_plant.get(topic) == data:
+                self.republished += 1
+                return None
+            self._last_plant[topic] = bytes(data)
         stamp = self.time_base.stamp(spec, data, time.time_ns() if receive_ns is None else receive_ns)
         if stamp is None:
             if len(self._pending) < PENDING_LIMIT:
@@ -193,7 +208,7 @@ class BagRecorder:
         elif self._pending:
             self._flush_pending(stamp)
         self._write(topic, stamp, data)
-        if topic == contract.PHASE:
+        if spec.run_phase:
             try:
                 self._set_custom_data(RUN_STATE_KEY, run_state(read_uint8(data)))
             except MalformedMessage:
@@ -219,7 +234,7 @@ class BagRecorder:
                 self.memory.close()
         memory = self.memory.bag if self.memory is not None else None
         return RecordingSummary(self.path, dict(self.counts), tuple(f.name for f in self.writer.files),
-                                self.stamp_fallbacks, memory)
+                                self.stamp_fallbacks, memory, self.republished)
 
     def _flush_pending(self, stamp: int) -> None:
         pending, self._pending = self._pending, []

@@ -3,15 +3,17 @@
 rosbags' :class:`~rosbags.rosbag2.Writer` keeps a whole bag open until ``close()``: sqlite3
 commits one transaction, mcap writes its summary at the end, so a killed writer loses all.
 :class:`SplitBagWriter` therefore writes each split with its own rosbags ``Writer`` in a
-working directory, closes it after at most ``split_seconds`` (wall clock), moves the finished
-file into the bag and atomically rewrites ``metadata.yaml`` to list it::
+working directory, closes it after at most ``split_seconds`` (wall clock; ``0``: only at the end,
+one file per bag), moves the finished file into the bag and atomically rewrites ``metadata.yaml``
+to list it::
 
     <bag>/metadata.yaml             lists only closed files (rewritten by rename after each)
     <bag>/<bag>_0.db3 ...           closed storage files, each a complete sqlite3 / mcap file
     <bag>/.recording/<bag>_<k>/     the split being written (absent after a clean close)
 
-A SIGKILL therefore loses only the open split; what is listed stays readable. Not thread
-safe: call every method from one thread.
+A SIGKILL therefore loses only the open split (with ``split_seconds=0`` the whole recording;
+the bag then lists no file and says ``recording_state: recording``); what is listed stays
+readable. Not thread safe: call every method from one thread.
 """
 from __future__ import annotations
 
@@ -57,7 +59,8 @@ class SplitBagWriter:
         String pairs for ``metadata.yaml``'s ``custom_data`` (more via :meth:`set_custom_data`).
     split_seconds
         Longest wall time a split stays open; a SIGKILL loses at most this much (plus one
-        close). Splits are closed when due on :meth:`write` and :meth:`tick`.
+        close). Splits are closed when due on :meth:`write` and :meth:`tick`. ``0``: one split,
+        closed by :meth:`close`.
     fsync
         Flush each closed file and metadata to disk (power-loss safety; a process crash is
         covered without it).
@@ -71,13 +74,13 @@ class SplitBagWriter:
     """
 
     def __init__(self, path: Path | str, topics: Sequence[TopicSpec], *, storage: str = "sqlite3",
-                 custom_data: Mapping[str, str] | None = None, split_seconds: float = 1.0,
+                 custom_data: Mapping[str, str] | None = None, split_seconds: float = 0.0,
                  fsync: bool = True, clock: Callable[[], float] = time.monotonic) -> None:
         self.path = Path(path)
         if storage not in STORAGES:
             raise RecordingError(f"storage must be one of {sorted(STORAGES)}, got {storage!r}")
-        if not split_seconds > 0.0:
-            raise RecordingError(f"split_seconds must be positive, got {split_seconds!r}")
+        if not split_seconds >= 0.0:
+            raise RecordingError(f"split_seconds must be 0 (one file) or positive, got {split_seconds!r}")
         if not topics:
             raise RecordingError("no topics to record")
         self.storage = storage
@@ -152,7 +155,7 @@ class SplitBagWriter:
             raise RecordingError(f"negative timestamp {timestamp_ns} on {topic}")
         if topic not in self._topic_names:
             raise RecordingError(f"topic {topic!r} is not recorded in {self.path}")
-        if self._split is not None and self._clock() - self._opened_at >= self.split_seconds:
+        if self._due():
             self.split()
         if self._split is None:
             self._open_split()
@@ -168,7 +171,7 @@ class SplitBagWriter:
 
     def tick(self) -> bool:
         """Close the open split if it has been open for ``split_seconds``; True if it did."""
-        if self._split is not None and self._clock() - self._opened_at >= self.split_seconds:
+        if self._due():
             self.split()
             return True
         return False
@@ -210,6 +213,10 @@ class SplitBagWriter:
             shutil.rmtree(work)
 
     # -- internals ------------------------------------------------------------------------------
+    def _due(self) -> bool:
+        return (self._split is not None and self.split_seconds > 0.0
+                and self._clock() - self._opened_at >= self.split_seconds)
+
     def _open_split(self) -> None:
         name = f"{self.path.name}_{len(self.files)}"
         writer = Writer(self.path / WORK_DIR / name, version=9, storage_plugin=self._plugin)
