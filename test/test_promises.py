@@ -137,6 +137,9 @@ def test_uarm_network_open_and_a_users_own_fast_dds_profile():
     env: dict[str, str] = {}
     assert network.localhost_only(env) is True
     assert Path(env["FASTRTPS_DEFAULT_PROFILES_FILE"]).name == "fastdds_localhost.xml"
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+    child = dict(env)  # a process this one starts inherits it, and keeps it as it is
+    assert network.localhost_only(child) is True and child == env
     env = {"UARM_NETWORK": "open", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
     assert network.localhost_only(env) is False
     assert Path(env["FASTRTPS_DEFAULT_PROFILES_FILE"]).name == "fastdds_open.xml"
@@ -145,12 +148,43 @@ def test_uarm_network_open_and_a_users_own_fast_dds_profile():
     env = {"FASTRTPS_DEFAULT_PROFILES_FILE": own}
     assert network.localhost_only(env) is True
     assert env == {"FASTRTPS_DEFAULT_PROFILES_FILE": own, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env = {"FASTDDS_DEFAULT_PROFILES_FILE": own}  # Fast DDS's newer name for it
+    assert network.localhost_only(env) is True and "FASTRTPS_DEFAULT_PROFILES_FILE" not in env
     env = {"FASTRTPS_DEFAULT_PROFILES_FILE": own, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}
     network.localhost_only(env)
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
     env = {"FASTRTPS_DEFAULT_PROFILES_FILE": own, "UARM_NETWORK": "open"}
     assert network.localhost_only(env) is False and env == {"FASTRTPS_DEFAULT_PROFILES_FILE": own,
                                                             "UARM_NETWORK": "open"}
+
+
+@pytest.mark.parametrize("users, localhost, profile", [
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}, True, "fastdds_localhost.xml"),
+    ({"ROS_LOCALHOST_ONLY": "1"}, True, "fastdds_localhost.xml"),
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, False, "fastdds_open.xml"),
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}, False, "fastdds_open.xml"),
+    ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}, False, "fastdds_open.xml"),
+], ids=lambda v: "-".join(f"{k}={x}" for k, x in v.items()) if isinstance(v, dict) else str(v))
+def test_a_users_discovery_range_is_kept_and_reported(users, localhost, profile):
+    """issue 22: a user's ROS_AUTOMATIC_DISCOVERY_RANGE / ROS_LOCALHOST_ONLY is never overridden
+    (LOCALHOST used to become SUBNET); the shipped profile that suits it gives the short lease;
+    the one-line report names the range and who chose it."""
+    env = dict(users)
+    setup = network.configure(env)
+    assert setup.localhost is localhost
+    assert {k: env[k] for k in users} == users  # as the user set it
+    assert "ROS_AUTOMATIC_DISCOVERY_RANGE" not in env or env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == users.get(
+        "ROS_AUTOMATIC_DISCOVERY_RANGE")
+    assert Path(env["FASTRTPS_DEFAULT_PROFILES_FILE"]).name == profile
+    line = network.describe(setup, env)
+    assert line.startswith("network: this host only" if localhost else "network: the network")
+    assert profile in line and "your ROS_" in line
+    assert (users.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or "ROS_LOCALHOST_ONLY=1") in line
+    default = network.describe(network.configure({}), {})
+    assert "discovery range SUBNET" in default and "uarm_control's default" in default
+
+
+def test_the_shipped_profiles_lease():
     # both shipped profiles: the 2-s participant lease, announced every 0.5 s, that lets the
     # supervision call a killed plant dead soon after (assumptions C10); localhost: 127.0.0.1 only
     ns = {"dds": "http://www.eprosima.com"}

@@ -34,7 +34,7 @@ from ..contract import (
     array_stamp_label,
     parse_array_stamp_label,
 )
-from ..network import localhost_only
+from ..network import configure, describe
 from ..wire import (
     ArrayData,
     JointStateData,
@@ -199,7 +199,7 @@ def run_node(factory: Callable[[], _NodeT], args: list[str] | None = None,
     node)`` runs (the recorder takes what is queued), the node is destroyed (its threads stopped)
     and only then is the ROS context shut down, so nothing publishes on a dead context.
     """
-    localhost_only()
+    network = configure()
     stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -213,6 +213,7 @@ def run_node(factory: Callable[[], _NodeT], args: list[str] | None = None,
             name = os.path.basename(sys.argv[0]) or "node"
             print(f"{name}: error: {error}", file=sys.stderr, flush=True)
             raise SystemExit(2) from None
+        node.get_logger().info(describe(network))
         executor = make_executor()
         executor.add_node(node)
         if not stop.is_set():
