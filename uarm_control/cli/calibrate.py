@@ -9,7 +9,7 @@ a report: per parameter ``{fitted, start, bounds}``, the loss, per target ``{tar
 evaluations and wall time.
 
 ``--fit`` entries: ``NAME`` (a per-joint parameter then shares one value over its joints) or
-``NAME[j,k]`` (those joints share one value). Runs go in ``--workers`` processes.
+``NAME[j,k]`` (those joints share one value). Runs go in ``--jobs`` processes.
 
 --through direct (default): every run is the ROS-free experiment; at the fitted rig, before
 anything is written, a seeded sample of the runs (one in --check-every, at least one per law) is
@@ -44,11 +44,11 @@ from ..calibration.space import PHYSICAL_FIT, parse_fit
 from ..calibration.targets import HELD_OUT_DISTURBANCES, bag_target, setpoint_cases, table_cases, table_targets
 from ..contract import PLANT_NODE
 from ..experiment import ExperimentParameters
-from ..harness.config import RIGS, rig_plant_parameters
+from ..harness.config import rig_plant_parameters
 from ..harness.selfcheck import DIRECT, SelfCheckError
 from ..scoring import load_run
 from ..scoring.bagdata import BagError
-from .common import add_through_arguments, command
+from .common import add_jobs_argument, add_list_argument, add_rig_argument, add_through_arguments, command
 
 __all__ = ["build_parser", "main"]
 
@@ -58,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="\n".join(__doc__.split("\n")[2:]))
     target = p.add_mutually_exclusive_group(required=True)
-    target.add_argument("--bags", nargs="+", help="recorded runs (rosbag2 directories) to fit")
+    add_list_argument(target, "--bags", None, metavar="BAG", help="recorded runs (rosbag2 directories) to fit")
     target.add_argument("--tables", choices=("seed000",), help="fit to the seed's Tables 6-7 (Table 8 held out)")
     p.add_argument("--fit", nargs="+", default=[PHYSICAL_FIT], metavar="A,B",
                    help="parameters that may be fitted, a list as a,b or a b, e.g. friction_coulomb[0,2],"
@@ -66,15 +66,14 @@ def build_parser() -> argparse.ArgumentParser:
                         f"sensor: {PHYSICAL_FIT})")
     p.add_argument("--output", required=True, type=Path, help="the fitted rig, a plant_sim params file")
     p.add_argument("--json", type=Path, help="the report")
-    p.add_argument("--rig", default="default",
-                   help=f"the rig the fit starts from and whose other parameters it keeps: {', '.join(RIGS)} "
-                        "or a params file (default: default)")
+    add_rig_argument(p, "the rig the fit starts from and whose other parameters it keeps (to refit "
+                        "config/plant_calibrated.yaml from the clean rig: --rig default)")
     p.add_argument("--design-file", help="the design file of the runs (bags: overrides the one they name; "
                                          "tables: default, synthesized now into OUTPUT's folder)")
-    p.add_argument("--bounds", nargs="*", default=[], metavar="NAME=LO:HI", help="search range overrides")
+    add_list_argument(p, "--bounds", (), metavar="NAME=LO:HI", help="search range overrides")
     p.add_argument("--l2-reading", default="deg2", choices=L2_READINGS,
                    help="tables: compare the printed L2 with our mean square in deg² (default) or our RMS in deg")
-    p.add_argument("--workers", type=int, default=0, help="worker processes (default: one per CPU core)")
+    add_jobs_argument(p, "worker processes the runs go in", old_name=True)
     add_through_arguments(p, "at the fitted rig")
     p.add_argument("--max-evaluations", type=int, default=FitOptions.max_evaluations)
     p.add_argument("--time-limit", type=float, default=FitOptions.time_limit_s, help="wall seconds (default 540)")
@@ -151,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         base = ExperimentParameters(plant=rig_plant_parameters(args.rig)).complete()[0]
         fit = parse_fit(",".join(args.fit), base, _bounds(args.bounds))
-        options = FitOptions(workers=args.workers, max_evaluations=args.max_evaluations,
+        options = FitOptions(workers=args.jobs, max_evaluations=args.max_evaluations,
                              time_limit_s=args.time_limit, seed=args.seed,
                              refine_evaluations=args.refine_evaluations, global_search=not args.local)
         check_writable(args.output)

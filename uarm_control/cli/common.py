@@ -8,12 +8,13 @@ import functools
 import os
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
 from ..errors import UarmError
 from ..interrupts import INTERRUPTED
 
-__all__ = ["command", "USER_ERROR", "add_list_argument", "add_through_arguments", "positive_int"]
+__all__ = ["command", "USER_ERROR", "add_jobs_argument", "add_list_argument", "add_rig_argument",
+           "add_through_arguments", "non_negative_int", "positive_int", "OLD_JOBS_FLAG"]
 
 _Main = TypeVar("_Main", bound=Callable[..., int | None])
 #: Exit status of a tool stopped by one of the package's errors (argparse's, for a bad option, too).
@@ -81,16 +82,24 @@ class _ListAction(argparse.Action):
         setattr(namespace, self.dest, tuple(items))
 
 
-def add_list_argument(parser: argparse.ArgumentParser, flag: str, default: Sequence[Any], *,
+class _Options(Protocol):
+    """What options are added to: a parser, or a group of one (a mutually exclusive group)."""
+
+    def add_argument(self, *args: Any, **kwargs: Any) -> Any: ...
+
+
+def add_list_argument(parser: _Options, flag: str, default: Sequence[Any] | None, *,
                       allowed: Sequence[Any] | None = None, convert: Callable[[str], Any] = str,
-                      help: str = "") -> None:
-    """``flag`` taking a list as ``a,b`` or ``a b`` (every command's lists: INTERFACES.md), stored
-    as a tuple; ``default`` and ``allowed`` stated in the help."""
-    shown = ",".join(map(str, default))
-    choices = f"; from {','.join(map(str, allowed))}" if allowed is not None else ""
+                      help: str = "", metavar: str = "A,B") -> None:
+    """``flag`` (an option, or a positional name) taking a list as ``a,b`` or ``a b`` (every
+    command's lists: INTERFACES.md), stored as a tuple; ``default`` (unless ``None`` or empty) and
+    ``allowed`` stated in the help."""
+    stated = [f"default: {','.join(map(str, default))}"] if default else []
+    stated += [f"from {','.join(map(str, allowed))}"] if allowed is not None else []
     parser.add_argument(flag, nargs="+", action=_ListAction, allowed=allowed, convert=convert,
-                        default=tuple(default), metavar="A,B",
-                        help=f"{help + '; ' if help else ''}a list as a,b or a b (default: {shown}{choices})")
+                        default=None if default is None else tuple(default), metavar=metavar,
+                        help=f"{help + '; ' if help else ''}a list as a,b or a b"
+                             + (f" ({'; '.join(stated)})" if stated else ""))
 
 
 def positive_int(text: str) -> int:
@@ -99,6 +108,46 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0."""
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+#: The old spelling of ``--jobs`` on ``sweep`` and ``calibrate`` (INTERFACES.md: ``sweep ... [--workers K]``).
+OLD_JOBS_FLAG = "--workers"
+
+
+def add_jobs_argument(parser: argparse.ArgumentParser, what: str, *, old_name: bool = False) -> None:
+    """``--jobs K`` (``args.jobs``), every command's one name for its parallelism: ``what`` runs
+    side by side; 0 (the default) is one per CPU core. ``old_name``: ``--workers K`` too, the same
+    option under its old name."""
+    flags = ["--jobs", OLD_JOBS_FLAG] if old_name else ["--jobs"]
+    parser.add_argument(*flags, dest="jobs", type=non_negative_int, default=0, metavar="K",
+                        help=f"{what} (default: 0 = one per CPU core)"
+                             + (f"; {OLD_JOBS_FLAG}: old name of --jobs" if old_name else ""))
+
+
+def rig_default_words() -> str:
+    """How every ``--help`` states ``--rig``'s default (the calibrated rig), word for word."""
+    from ..harness.config import DEFAULT_RIG, RIG_FILES
+    return f"default: {DEFAULT_RIG}, config/{RIG_FILES[DEFAULT_RIG]}: the rig fitted to seed 000 by calibrate"
+
+
+def add_rig_argument(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--rig`` (``args.rig``), the same option in every command that takes one (``study``,
+    ``sweep``, ``calibrate``): ``what`` the rig is to the command; its default stated in the same
+    words (:func:`rig_default_words`) in every ``--help``."""
+    from ..harness.config import DEFAULT_RIG, RIG_FILES, RIGS
+    files = {name: f"config/{RIG_FILES.get(name, RIG_FILES['default'])}" for name in RIGS}
+    shown = ", ".join(f"{name} ({files[name]}{' with ideal: true' if name not in RIG_FILES else ''})"
+                      for name in RIGS)
+    parser.add_argument("--rig", default=DEFAULT_RIG, metavar="RIG",
+                        help=f"{what}: {shown} or a plant params file ({rig_default_words()})")
 
 
 def add_through_arguments(parser: argparse.ArgumentParser, where: str = "") -> None:

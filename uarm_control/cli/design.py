@@ -22,7 +22,7 @@ from ..atomic import check_writable
 from ..contract import RATE_RANGE_HZ, SEED000, SEED004
 from ..errors import UarmError
 from ..synthesis.options import DesignOptions
-from ..synthesis.pipeline import METHODS
+from ..synthesis.pipeline import METHODS, DesignProgress
 from ..synthesis.seeds import SEED_DESIGNS, DesignRequest
 from .common import add_list_argument, command
 
@@ -59,8 +59,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-lmi", action="store_true", help="skip the LMI cross-check")
     p.add_argument("--timeout", type=float, default=60.0,
                    help="time limit of each SLICOT call in s (default 60)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress lines (stdout: each controller's norms; stderr: each phase and method, and "
+                        "each D-K iteration, as it ends)")
     return p
+
+
+def progress_line(step: DesignProgress) -> str:
+    """The stderr line of one step of seed 000's design."""
+    head = f"design: phase {step.phase} {step.method}"
+    it = step.iteration
+    if it is None:
+        return f"{head} done {step.seconds:.1f} s"
+    return (f"{head} D-K iteration {it.index} ({step.route}): mu peak {it.mu_peak:.4f} at "
+            f"{it.mu_peak_frequency:.3g} rad/s, {'accepted' if it.accepted else 'rejected'}, "
+            f"{step.seconds:.1f} s")
+
+
+def _print_progress(step: DesignProgress) -> None:
+    print(progress_line(step), file=sys.stderr, flush=True)
 
 
 @command
@@ -99,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     quoted = " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     request = DesignRequest(json=args.json, dt=args.dt, options=options, phases=tuple(args.phases),
                             methods=tuple(args.methods), figures=args.figures,
-                            report=args.report if args.seed == SEED000 else None, command=f"design {quoted}")
+                            report=args.report if args.seed == SEED000 else None, command=f"design {quoted}",
+                            on_progress=None if args.quiet else _print_progress)
     try:
         SEED_DESIGNS[args.seed](request, log)
     except (UarmError, OSError, ValueError) as exc:

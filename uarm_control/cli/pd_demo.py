@@ -15,16 +15,23 @@ from ..harness.demo import run_demo
 from ..network import localhost_only
 from .common import command
 
-__all__ = ["main"]
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``pd_demo`` (no list, no ``--rig``: the default rig, ``--ideal`` without its
+    non-idealities; one run, no ``--jobs``)."""
+    parser = argparse.ArgumentParser(prog="pd_demo", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=float, default=2.0, help="simulated seconds of PD control (default: 2)")
+    parser.add_argument("--ideal", action="store_true", help="turn every non-ideality off")
+    parser.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")),
+                        help="ROS domain (default: $ROS_DOMAIN_ID, else 0)")
+    return parser
 
 
 @command
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="pd_demo", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--duration", type=float, default=2.0, help="simulated seconds of PD control")
-    parser.add_argument("--ideal", action="store_true", help="turn every non-ideality off")
-    parser.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     localhost_only()
     summary = run_demo(args.duration, args.ideal, args.domain_id)
     print(json.dumps(summary, indent=2))

@@ -23,14 +23,14 @@ from ..scoring import (
     write_json,
 )
 from ..scoring.bagdata import experiment_window
-from .common import command
+from .common import add_list_argument, command
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line of ``score``."""
     parser = argparse.ArgumentParser(
         prog="score", description="Score recorded runs: E_τ (N·m·s) and L2 (°) of seed 000, eq. 28.")
-    parser.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag directories (sqlite3 or mcap)")
+    add_list_argument(parser, "bags", None, metavar="BAG", help="rosbag2 bag directories (sqlite3 or mcap)")
     parser.add_argument("--paper", action="store_true", help="show seed 000's Tables 6-8 values beside ours")
     parser.add_argument("--json", metavar="PATH", help="write one record per bag: bag, controller, "
                                                         "disturbance, E_tau, L2_deg, L2_sq_deg, T_f, complete")

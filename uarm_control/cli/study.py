@@ -33,11 +33,11 @@ import numpy as np
 
 from ..contract import APA_LAWS, SEED000, SEED000_DISTURBANCE_PROFILES, SEED001, SEED004
 from ..errors import UarmError
-from ..harness.config import DEFAULT_RIG, RIGS, rig_plant_parameters
+from ..harness.config import rig_plant_parameters
 from ..harness.seed001 import run_seed001
 from ..harness.seed004 import run_seed004
 from ..harness.study import MARKER, StudyOptions, prepare_output, run_study
-from .common import add_list_argument, command
+from .common import add_jobs_argument, add_list_argument, add_rig_argument, command
 
 __all__ = ["build_parser", "main"]
 
@@ -59,15 +59,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime", action="store_true",
                    help="separate processes in realtime mode instead of lockstep in this process")
     p.add_argument("--config", type=Path, help="folder with plant.yaml, controller.yaml, disturbance.yaml")
-    p.add_argument("--rig", default=DEFAULT_RIG,
-                   help=f"seed 000's plant: {', '.join(RIGS)} (config/plant.yaml, it with ideal: true, "
-                        f"config/plant_calibrated.yaml) or a plant params file (default: {DEFAULT_RIG}, the rig "
-                        "identified from the seed's Tables 6-7 and text by calibrate)")
+    add_rig_argument(p, "seed 000's plant")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--jobs", type=int, default=0,
-                   help="lockstep runs at a time, each in its own process and ROS domain "
-                        "(default: one per CPU core; results do not depend on it; realtime: always 1)")
+    add_jobs_argument(p, "lockstep runs at a time, each in its own process and ROS domain, at most one per run "
+                         "(results do not depend on it; realtime: always 1)")
     return p
 
 

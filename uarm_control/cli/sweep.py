@@ -19,7 +19,7 @@ command again runs only what is missing (a killed sweep continues where it stopp
 
 Runs on a ``LocalCluster`` with one single-threaded worker process per core unless
 ``--scheduler tcp://host:8786`` names a cluster started with ``dask scheduler`` and
-``dask worker tcp://host:8786 --nthreads 1``.
+``dask worker tcp://host:8786 --nthreads 1``; ``--jobs K``: K local workers.
 """
 from __future__ import annotations
 
@@ -31,9 +31,8 @@ from ..atomic import check_writable
 from ..campaign.records import SweepMismatch
 from ..campaign.sweep import SweepOptions, run_sweep
 from ..contract import APA_LAWS, SEED000_DISTURBANCE_PROFILES
-from ..harness.config import DEFAULT_RIG, RIGS
 from ..harness.selfcheck import SelfCheckError
-from .common import add_list_argument, add_through_arguments, command, positive_int
+from .common import add_jobs_argument, add_list_argument, add_rig_argument, add_through_arguments, command
 
 __all__ = ["build_parser", "main"]
 
@@ -48,14 +47,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default: 0)")
     p.add_argument("--output", type=Path, default=Path("sweep"), help="output folder (default: sweep)")
     p.add_argument("--scheduler", help="address of a running Dask scheduler (default: a LocalCluster)")
-    p.add_argument("--workers", type=positive_int,
-                   help="LocalCluster: worker processes (default: one per core); a scheduler: ignored")
+    add_jobs_argument(p, "LocalCluster: worker processes, one run at a time each (a scheduler: ignored)",
+                      old_name=True)
     add_through_arguments(p)
     p.add_argument("--bags", action="store_true",
                    help="keep every run's bag in DIR/bags/ (each run then also goes through the nodes, recorded)")
-    p.add_argument("--rig", default=DEFAULT_RIG,
-                   help=f"the nominal rig the samples are drawn around: {', '.join(RIGS)} or a plant params file "
-                        f"(default: {DEFAULT_RIG})")
+    add_rig_argument(p, "the nominal rig the samples are drawn around")
     p.add_argument("--config", type=Path, help="folder with plant.yaml, controller.yaml, disturbance.yaml")
     p.add_argument("--design-file", help="the nominal design to run (default: DIR/design.json, else designed now)")
     p.add_argument("--dashboard-address", default=None,
@@ -72,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         print("sweep: --seed and --samples must be >= 0", file=sys.stderr)
         return 2
     options = SweepOptions(output=args.output, samples=args.samples, laws=args.laws, disturbances=args.disturbances,
-                           seed=args.seed, scheduler=args.scheduler, workers=args.workers, bags=args.bags,
+                           seed=args.seed, scheduler=args.scheduler, workers=args.jobs or None, bags=args.bags,
                            through=args.through, check_every=args.check_every,
                            rig=args.rig, config=args.config, design_file=args.design_file,
                            progress=not args.no_progress, report=not args.no_report,

@@ -22,6 +22,7 @@ complex) the performance block (``w2 = Δ_p z2``).  The scalings commuting with 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import cast
 
@@ -353,7 +354,8 @@ def dk_iteration(P: SS, n: int, nw2: int, nu: int, nz2: int, ny: int, *,
                  max_iter: int = 4, max_order: int = 4, rel_improvement: float = 5e-3,
                  omega: np.ndarray | None = None, fit_tolerance: float = 0.02,
                  margin: float = 1e-2, rtol: float = 1e-4,
-                 dscale_rel: float = 0.01) -> DKResult:
+                 dscale_rel: float = 0.01,
+                 on_iteration: Callable[[DKIteration], None] | None = None) -> DKResult:
     """μ-synthesis by D-K iteration (seed 000 steps 1--6).
 
     Iteration 1 is the H∞ design with ``D = I`` (so its level equals the H∞ γ); each further
@@ -363,6 +365,7 @@ def dk_iteration(P: SS, n: int, nw2: int, nu: int, nz2: int, ny: int, *,
     Stops after ``max_iter`` iterations, on rejection, or when the relative improvement is below
     ``rel_improvement``.  The pointwise scalings fitted are those closest to the identity within
     ``dscale_rel`` of the optimum (:func:`regularized_dscale`; 0 = the exact minimisers).
+    ``on_iteration`` receives each iteration as it ends (progress; it changes nothing).
     """
     t0 = time.perf_counter()
     omega = mu_grid(P) if omega is None else np.asarray(omega, float)
@@ -375,6 +378,8 @@ def dk_iteration(P: SS, n: int, nw2: int, nu: int, nz2: int, ny: int, *,
     k = int(np.argmax(mu))
     its.append(DKIteration(1, r.gamma, float(mu[k]), float(omega[k]), 0, 0.0, r.gamma,
                            K.nx, True, time.perf_counter() - t1))
+    if on_iteration is not None:
+        on_iteration(its[-1])
     best: tuple[SS, np.ndarray, np.ndarray, DScaleFit | None, int] = (K, mu, dd, None, 0)
     fit_used = None
     for i in range(2, max_iter + 1):
@@ -415,6 +420,8 @@ def dk_iteration(P: SS, n: int, nw2: int, nu: int, nz2: int, ny: int, *,
         acc = bool(mun[kk] <= peak)
         its.append(DKIteration(i, r.gamma, float(mun[kk]), float(omega[kk]), fit.order,
                                fit.rms_log_error, sp, Kn.nx, acc, time.perf_counter() - t1))
+        if on_iteration is not None:
+            on_iteration(its[-1])
         if not acc:
             break
         best = (Kn, mun, ddn, fit, i)

@@ -9,6 +9,7 @@ Nothing here imports ROS.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,10 +30,11 @@ from .hinf import check_hinf_assumptions
 from .lti import SS
 from .methods import METHODS, REGISTRY, PhaseContext, SynthesisPlant
 from .methods.base import MethodDetails
+from .mu import DKIteration
 from .options import DesignOptions
 from .weights import PhaseParameters, seed_mixed_weights, seed_phase_parameters
 
-__all__ = ["DesignOptions", "MethodDesign", "MethodTimings", "PhaseDesign", "design_phase",
+__all__ = ["DesignOptions", "DesignProgress", "MethodDesign", "MethodTimings", "PhaseDesign", "design_phase",
            "design_all", "phase_context", "seed_mixed_weights", "METHODS", "closed_loop_norms",
            "band_limited_h2", "ClosedLoopNorms"]
 
@@ -87,6 +89,35 @@ class PhaseDesign:
     seconds: float = 0.0
 
 
+@dataclass(frozen=True)
+class DesignProgress:
+    """One step of the design as it ends (:func:`design_all`'s ``on_progress``): a method of a
+    phase designed (``iteration`` None), or one of its D-K iterations (μ)."""
+
+    phase: int
+    method: str
+    seconds: float
+    """Since the method started."""
+    iteration: DKIteration | None = None
+    route: str = ""
+    """The iteration's plant: ``continuous`` (``P``) or ``direct`` (``Pt``, the direct route)."""
+
+
+#: ``on_progress(step)`` of :func:`design_phase` and :func:`design_all`.
+OnProgress = Callable[[DesignProgress], None]
+
+
+def _method_context(ctx: PhaseContext, name: str, on_progress: OnProgress | None, t0: float) -> PhaseContext:
+    """``ctx`` reporting ``name``'s iterations (the method started at ``t0``) to ``on_progress``
+    (``ctx`` itself without one)."""
+    if on_progress is None:
+        return ctx
+
+    def iteration(route: str, it: DKIteration) -> None:
+        on_progress(DesignProgress(ctx.phase, name, time.perf_counter() - t0, it, route))
+    return dataclasses.replace(ctx, on_iteration=iteration)
+
+
 def phase_context(phase: int, opts: DesignOptions = _DEFAULT_OPTIONS
                   ) -> tuple[PhaseContext, PhaseParameters, GeneralizedPlant]:
     """The generalized plants of one phase: ``P``, ``Pr`` (``W_Δ → W_Δ(0)``), ``Pd``, ``Pt``."""
@@ -104,7 +135,8 @@ def phase_context(phase: int, opts: DesignOptions = _DEFAULT_OPTIONS
 
 def design_phase(phase: int, opts: DesignOptions = _DEFAULT_OPTIONS,
                  methods: tuple[str, ...] = METHODS,
-                 log: Callable[[str], None] | None = None) -> PhaseDesign:
+                 log: Callable[[str], None] | None = None,
+                 on_progress: OnProgress | None = None) -> PhaseDesign:
     """Design every requested method for one phase.
 
     Parameters
@@ -115,6 +147,9 @@ def design_phase(phase: int, opts: DesignOptions = _DEFAULT_OPTIONS,
         Subset of :data:`METHODS` (designed in the order of :data:`METHODS`).
     log : callable, optional
         Receives one progress line per method (with timings).
+    on_progress : callable, optional
+        Receives a :class:`DesignProgress` as each method, and each of its D-K iterations, ends
+        (it changes nothing designed).
     """
     t_phase = time.perf_counter()
     ctx, params, dplant = phase_context(phase, opts)
@@ -124,7 +159,8 @@ def design_phase(phase: int, opts: DesignOptions = _DEFAULT_OPTIONS,
     for name in METHODS:
         if name not in methods:
             continue
-        syn = REGISTRY[name].synthesize(ctx)
+        t_method = time.perf_counter()
+        syn = REGISTRY[name].synthesize(_method_context(ctx, name, on_progress, t_method))
         cont = closed_loop_norms(ctx.P, syn.K, ny, nu, band=np.pi / opts.dt)
         Kd, sd, dig = digitalize(syn.K, ctx.P, ctx.Pr, ctx.Pd, ny, nu, opts, cont, syn.direct,
                                  syn.objective, syn.compare_direct)
@@ -137,12 +173,15 @@ def design_phase(phase: int, opts: DesignOptions = _DEFAULT_OPTIONS,
                 f"{dig.seconds:5.2f} s ({dig.route}): continuous ||.||inf = "
                 f"{cont.hinf_norm:.4f}, sampled-data ||.||inf = {sd.hinf:.4f}"
                 + (f", gamma = {syn.gamma:.4f}" if syn.gamma is not None else ""))
+        if on_progress:
+            on_progress(DesignProgress(phase, name, time.perf_counter() - t_method))
     return PhaseDesign(phase, params, ctx.plant, dplant, out, notes,
                        time.perf_counter() - t_phase)
 
 
 def design_all(opts: DesignOptions = _DEFAULT_OPTIONS, phases=(1, 2),
                methods: tuple[str, ...] = METHODS,
-               log: Callable[[str], None] | None = None) -> dict[int, PhaseDesign]:
+               log: Callable[[str], None] | None = None,
+               on_progress: OnProgress | None = None) -> dict[int, PhaseDesign]:
     """:func:`design_phase` for every phase."""
-    return {ph: design_phase(ph, opts, methods, log) for ph in phases}
+    return {ph: design_phase(ph, opts, methods, log, on_progress) for ph in phases}

@@ -21,7 +21,7 @@ from ..atomic import atomic_write_text
 from ..contract import LMI_HINF, SEED000, SEED001, SEED004
 from .design_file import design_to_dict, write_design_file
 from .options import DesignOptions
-from .pipeline import METHODS, design_all
+from .pipeline import METHODS, OnProgress, design_all
 from .report import make_figures, render_report, sensitivity_studies
 from .robotic_hinf import design_file_content, seed001_designs
 from .seed004.analysis import design_problem_22, design_seed004
@@ -51,13 +51,16 @@ class DesignRequest:
     """Seed 000's markdown report (docs/design.md), if any."""
     command: str = "design"
     """The command line, quoted in the report."""
+    on_progress: OnProgress | None = None
+    """Seed 000: receives each method of each phase, and each D-K iteration, as it ends."""
 
 
 def seed000_files(request: DesignRequest, log: Log) -> None:
     """Seed 000: the design file, and the sensitivity studies, figures and report when asked."""
     opts = request.options if request.options is not None else DesignOptions(dt=request.dt)
     t0 = time.perf_counter()
-    designs = design_all(opts, phases=request.phases, methods=request.methods, log=log)
+    designs = design_all(opts, phases=request.phases, methods=request.methods, log=log,
+                         on_progress=request.on_progress)
     studies = None
     if request.report:
         studies = sensitivity_studies(opts)

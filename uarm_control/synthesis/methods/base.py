@@ -11,7 +11,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -44,6 +44,10 @@ class PhaseContext:
     Pt : SS
         Bilinear (Tustin) image of ``Pd``, continuous: the plant of the direct discrete
         syntheses that are continuous algorithms.
+    on_iteration : callable, optional
+        ``on_iteration(route, iteration)``: each iteration of an iterative synthesis (μ's D-K
+        iterations) as it ends, ``route`` naming the plant (``continuous``: ``P``; ``direct``:
+        ``Pt``). Progress only: it changes nothing.
     """
 
     phase: int
@@ -53,6 +57,7 @@ class PhaseContext:
     Pr: SS
     Pd: SS
     Pt: SS
+    on_iteration: Callable[[str, Any], None] | None = field(default=None, compare=False)
 
     @property
     def ny(self) -> int:

@@ -2,6 +2,7 @@
 the D-K iteration on the bilinear image of the ZOH plant, then Tustin back."""
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
@@ -13,10 +14,13 @@ from ..lti import SS, is_stable, lft_lower
 from ..mu import DKIteration, DKResult, DScaleFit, dk_iteration, mu_frequency_sweep
 from .base import MethodSynthesis, PhaseContext, SynthesisMethod, SynthesisPlant
 
-__all__ = ["MuMethod", "MuDetails", "MuDirect", "iteration_record", "dscale_record"]
+__all__ = ["MuMethod", "MuDetails", "MuDirect", "iteration_record", "dscale_record", "CONTINUOUS", "DIRECT"]
 
 BLOCK_STRUCTURE = ("diag(Delta_u (n x n, w1 <- z1), Delta_p (n x n, w2 <- z2)), "
                    "D = diag(d I_n, I_n)")
+
+#: the plants of the D-K iterations (``PhaseContext.on_iteration``'s ``route``): ``P``, its ``Pt``
+CONTINUOUS, DIRECT = "continuous", "direct"
 
 #: points of the discrete μ sweep on ``[1e-6, π/dt]`` (objective and sampled-data peak)
 DISCRETE_MU_POINTS = 2000
@@ -95,13 +99,13 @@ class MuMethod(SynthesisMethod):
         t = time.perf_counter()
         lo, hi, npts = opts.mu_grid
         omega = np.logspace(np.log10(lo), np.log10(hi), int(npts))
-        dk = self._dk(ctx, ctx.P, omega)
+        dk = self._dk(ctx, ctx.P, omega, CONTINUOUS)
         seconds = time.perf_counter() - t
         details = MuDetails(dk=dk, grid=(lo, hi, npts))
         w_d = np.linspace(1e-6, np.pi / opts.dt, DISCRETE_MU_POINTS)
 
         def direct() -> tuple[SS, MuDirect]:
-            dkt = self._dk(ctx, ctx.Pt, omega)
+            dkt = self._dk(ctx, ctx.Pt, omega, DIRECT)
             best_d = [it for it in dkt.iterations if it.accepted][-1]
             return c2d_tustin(dkt.K, opts.dt), MuDirect(mu_peaks=dkt.peaks, gammas=dkt.gammas,
                                                         gamma=best_d.gamma)
@@ -123,9 +127,10 @@ class MuMethod(SynthesisMethod):
                                finish=finish)
 
     @staticmethod
-    def _dk(ctx: PhaseContext, P: SS, omega: np.ndarray) -> DKResult:
+    def _dk(ctx: PhaseContext, P: SS, omega: np.ndarray, route: str) -> DKResult:
         opts = ctx.opts
+        report = None if ctx.on_iteration is None else functools.partial(ctx.on_iteration, route)
         return dk_iteration(P, ctx.n, ctx.plant.nw2, ctx.nu, ctx.plant.nz2, ctx.ny,
                             max_iter=opts.mu_max_iter, max_order=opts.mu_max_order, omega=omega,
                             margin=opts.hinf_margin, rtol=opts.hinf_rtol,
-                            dscale_rel=opts.mu_dscale_rel)
+                            dscale_rel=opts.mu_dscale_rel, on_iteration=report)
