@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import signal
 import subprocess
 import sys
 import venv
@@ -40,6 +41,19 @@ def _inputs_digest() -> str:
         digest.update(name.encode())
         digest.update((ROOT / name).read_bytes())
     return digest.hexdigest()
+
+
+def _child(cmd: list[str], **kwargs) -> int:
+    """Run ``cmd`` and return its exit status. Ctrl-C reaches the whole process group: the child
+    handles it (our nodes and tools exit cleanly), so this process ignores it meanwhile and
+    exits with the child's status (130 if the child died of SIGINT), without a traceback."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        process = subprocess.Popen(cmd, **kwargs, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        code = process.wait()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    return 128 - code if code < 0 else code
 
 
 def _run(cmd: list[str], **kwargs) -> None:
@@ -104,7 +118,7 @@ def main(argv: list[str]) -> int:
         cmd = rest
     else:
         sys.exit(f"unknown command {command!r}; see 'python3 run.py --help'")
-    return subprocess.run(cmd, cwd=ROOT, env=_environment()).returncode
+    return _child(cmd, cwd=ROOT, env=_environment())
 
 
 if __name__ == "__main__":

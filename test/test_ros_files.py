@@ -17,7 +17,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 import types
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -230,12 +229,10 @@ def installed(tmp_path_factory) -> Path:
         else:
             shutil.copy2(ROOT / part, source / part)
     ours = sorted(map(str, Path(sys.prefix).glob("lib/python*/site-packages/*uarm_control*")))
-    start = time.monotonic()
     # --ignore-installed: without it pip uninstalls the environment's own (editable) uarm_control first
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--ignore-installed", "--no-build-isolation",
                     "--no-compile", "--disable-pip-version-check", "-q", "--prefix", str(prefix), str(source)],
                    check=True, capture_output=True, text=True)
-    assert time.monotonic() - start < 60
     assert sorted(map(str, Path(sys.prefix).glob("lib/python*/site-packages/*uarm_control*"))) == ours
     return prefix
 

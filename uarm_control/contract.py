@@ -184,12 +184,14 @@ def params_file_key(node: str) -> str:
 
 
 def _key_pattern(key: str) -> re.Pattern[str]:
-    """rcl's params-file node key as a regex on a fully qualified node name: ``/**`` any number of
-    namespace levels (none too), ``*`` one name."""
-    parts = [part for part in key.strip("/").split("/") if part]
-    regex = "".join("(/[^/]+)*" if part == "**" else "/[^/]+" if part == "*" else "/" + re.escape(part)
-                    for part in parts)
-    return re.compile(regex or "/")
+    """rcl's reading of a params file's node key, as a regex on a fully qualified node name: a
+    relative key is absolute, ``**`` is any number of namespace levels (none too), ``*`` within a
+    name any characters but ``/`` (``test/test_ros_files.py`` checks it against rcl itself)."""
+    parts = ("" if key.startswith("/") else "/") + key
+    regex = ""
+    for token in parts.split("/")[1:]:
+        regex += r"(/[^/]+)*" if token == "**" else "/" + re.escape(token).replace(r"\*", "[^/]+")
+    return re.compile(f"^{regex}$")
 
 
 def params_for(data: Any, node: str, namespace: str = "/") -> dict[str, Any]:

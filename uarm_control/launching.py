@@ -38,6 +38,7 @@ from .contract import (
     PLANT_NODE,
     RECORDER_NODE,
     SEED000_DISTURBANCE_PROFILES,
+    params_for,
 )
 
 PACKAGE = "uarm_control"
@@ -143,35 +144,20 @@ def use_sim_time_of(text: str, mode: str) -> bool:
     return mode == LOCKSTEP if text == AUTO else text == "true"
 
 
-def _key_pattern(key: str) -> re.Pattern[str]:
-    """rcl's reading of a params file's node key: relative keys are absolute, ``/**`` any namespace."""
-    parts = ("" if key.startswith("/") else "/") + key
-    regex = ""
-    for token in parts.split("/")[1:]:
-        regex += r"(/[^/]+)*" if token == "**" else "/" + re.escape(token).replace(r"\*", "[^/]+")
-    return re.compile(f"^{regex}$")
-
-
 def node_section(path: Path, node: str, namespace: str = "") -> dict[str, Any]:
     """The ``ros__parameters`` that the params file ``path`` gives node ``node`` in ``namespace``
-    (sections in file order, later ones win, as rcl applies them).
+    (:func:`~uarm_control.contract.params_for`: sections in file order, later ones win, as rcl
+    applies them).
 
     Raises
     ------
     ValueError
         No section of the file applies to that node.
     """
-    data = yaml.safe_load(Path(path).read_text())
-    name = f"{namespace}/{node}"
-    found: dict[str, Any] = {}
-    matched = False
-    for key, section in (data or {}).items():
-        if _key_pattern(str(key)).match(name) and isinstance(section, dict):
-            found.update(section.get("ros__parameters") or {})
-            matched = True
-    if not matched:
-        raise ValueError(f"{path} has no section for {name} (keys {', '.join(map(str, data or {}))})")
-    return found
+    try:
+        return params_for(yaml.safe_load(Path(path).read_text()), node, namespace or "/")
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
 
 
 def rig_file(rig: str, share: Path) -> Path:

@@ -53,6 +53,8 @@ class RunSpec:
     stall_timeout: float = 120.0
     """Hang detector (wall s): the run fails when the plant's time has not advanced for this long.
     Not a speed limit: a live lockstep run advances a period per answer, however slow the machine."""
+    namespace: str = "/"
+    """The rig's namespace (``/rig2``): every node of the run is started in it, as by ``-r __ns:=``."""
 
     @property
     def label(self) -> str:
@@ -94,6 +96,11 @@ def overrides(values: dict[str, Any]) -> list[Parameter]:
     return [Parameter(name, value=value) for name, value in values.items()]
 
 
+def namespace_arguments(namespace: str) -> list[str] | None:
+    """The node arguments that put a node in ``namespace`` (``None`` for the root namespace)."""
+    return None if namespace.rstrip("/") == "" else ["--ros-args", "-r", f"__ns:={namespace}"]
+
+
 class RecorderFactory:
     """An ``extra_nodes`` factory: a recorder writing ``topics`` (default: every contract topic) to
     ``bag`` (``None``: kept in memory; ``keep_in_memory``: a copy kept beside the bag), labelled (with
@@ -103,7 +110,7 @@ class RecorderFactory:
 
     def __init__(self, bag: Path | str | None, *, storage: str = "sqlite3", controller: str = "",
                  disturbance: str = "", design_file: str = "", keep_in_memory: bool = False,
-                 topics: Sequence[str] = ()) -> None:
+                 topics: Sequence[str] = (), namespace: str = "/") -> None:
         values: dict[str, Any] = {"output": str(bag) if bag is not None else "<in memory>", "storage": storage,
                                   "controller": controller, "disturbance": disturbance}
         if topics:
@@ -113,10 +120,12 @@ class RecorderFactory:
         self.values = values
         self.in_memory = bag is None
         self.keep_in_memory = keep_in_memory
+        self.namespace = namespace
         self.node: RecorderNode | None = None
 
     def __call__(self, context: Context) -> Node:
         self.node = RecorderNode(context=context, parameter_overrides=overrides(self.values),
+                                 cli_args=namespace_arguments(self.namespace),
                                  in_memory=self.in_memory, keep_in_memory=self.keep_in_memory)
         return self.node
 
@@ -193,13 +202,14 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
     nodes: list[Node] = []
     executor = make_executor(context)
     p = spec.parameters
+    args = namespace_arguments(spec.namespace)
     try:
         plant_parameters = {**p.plant, "mode": LOCKSTEP,
                             "republish_period": min(REPUBLISH_PERIOD, float(p.plant.get("republish_period", 0.02)))}
-        plant = PlantNode(context=context, parameter_overrides=overrides(plant_parameters))
+        plant = PlantNode(context=context, parameter_overrides=overrides(plant_parameters), cli_args=args)
         # answered ahead (lockstep): the plant waits for the controller only
         disturbance = DisturbanceNode(context=context, parameter_overrides=overrides(
-            {"answer_ahead": True, **p.disturbance}))
+            {"answer_ahead": True, **p.disturbance}), cli_args=args)
         nodes += [plant, disturbance]
         extras = [factory(context) for factory in extra_nodes]
         nodes += extras
@@ -212,7 +222,7 @@ def run_experiment(spec: RunSpec, *, domain_id: int,
                 raise RuntimeError(f"the disturbance node never answered the plant ({spec.stall_timeout:g} s)")
             executor.spin_once(timeout_sec=0.02)
         controller = ControllerNode(context=context, parameter_overrides=overrides(
-            {**p.controller, "hold_after_done": False}))
+            {**p.controller, "hold_after_done": False}), cli_args=args)
         nodes.append(controller)
         executor.add_node(controller)
         while not controller.finished.done():

@@ -161,7 +161,8 @@ class PlantNode(ContractNode, RealtimeStepping):
             self._disturbance_sub = self.create_subscription(Float64MultiArray, DISTURBANCE,
                                                              self._on_disturbance, INPUT_QOS, raw=True)
         else:
-            self._input_node = Node(PLANT_INPUTS_NODE, context=self.context, start_parameter_services=False)
+            self._input_node = Node(PLANT_INPUTS_NODE, context=self.context, namespace=self.get_namespace(),
+                                    start_parameter_services=False)
             self._command_sub = self._input_node.create_subscription(
                 Float64MultiArray, COMMANDS, _taken_by_the_stepping_thread, LATEST_INPUT_QOS, raw=True)
             self._disturbance_sub = self._input_node.create_subscription(

@@ -29,6 +29,8 @@ class PlantControls(Protocol):
     @property
     def context(self) -> Context: ...
 
+    def get_namespace(self) -> str: ...
+
     def set_brake(self, joint: int, engage: bool) -> tuple[bool, str]: ...
 
     def set_motor(self, joint: int, enabled: bool) -> tuple[bool, str]: ...
@@ -40,7 +42,7 @@ class PlantServices(Node):
     """Companion node ``uarm_plant_services``: brake, motor and reset services of ``uarm_plant``."""
 
     def __init__(self, plant: PlantControls) -> None:
-        super().__init__(SERVICES_NODE_NAME, context=plant.context)
+        super().__init__(SERVICES_NODE_NAME, context=plant.context, namespace=plant.get_namespace())
         self.plant = plant
         group = ReentrantCallbackGroup()
         for index, joint in enumerate(plant.joint_names):
