@@ -681,6 +681,35 @@ def test_sigint_stops_running_nodes_cleanly(tmp_path, domain_id, mode):
             assert bad not in text, f"{name}: {text[-2000:]}"
 
 
+@pytest.mark.parametrize("command, status", [
+    (["plant_sim"], 0),                                               # a node: it stops cleanly itself
+    (["sleep", "60"], 130),                                           # a program SIGINT kills
+], ids=["node", "killed-by-sigint"])
+def test_ctrl_c_in_run_py_exec_is_the_childs_with_no_traceback(domain_id, command, status):
+    """issue 22: Ctrl-C (SIGINT to the whole process group, as a terminal sends it) during
+    ``run.py exec`` printed run.py's own KeyboardInterrupt traceback; now run.py leaves it to the
+    child and exits with the child's status (128 + 2 when SIGINT killed it)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    process = subprocess.Popen([sys.executable, str(ROOT / "run.py"), "exec", *command], cwd=ROOT, env=env,
+                               start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        started = False
+        while time.monotonic() < deadline and not started:  # the child is up: a process below run.py
+            started = bool(subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True).stdout)
+            time.sleep(0.2)
+        assert started, "the command did not start"
+        time.sleep(3.0)  # a node: past its start-up
+        os.killpg(process.pid, signal.SIGINT)
+        output, _ = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
+    assert process.returncode == status, output
+    assert "Traceback" not in output and "KeyboardInterrupt" not in output, output
+
+
 def test_a_strict_lockstep_plant_ignores_unstamped_answers_and_counts_them(harness):
     plant = harness.add(PlantNode(context=harness.context, parameter_overrides=overrides(
         {**EXPERIMENT_PLANT, "strict_lockstep": True})))

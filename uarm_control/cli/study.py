@@ -6,7 +6,7 @@
    processes in realtime mode) and record a rosbag2 bag → ``OUT/bags/<law>_<disturbance>``;
 3. score every bag offline (E_τ, L2, eq. 28) and print Table 5 (γ's) and Tables 6–8 with the
    seed's values beside ours; write ``OUT/results.json``, ``OUT/report.md`` and the figures
-   ``OUT/figures/*.png`` (Figs. 4–7 per run, and a comparison chart).
+   ``OUT/figures/*.png`` (per controller like Figs. 4–7, per run, and a comparison chart).
 
 ``--seed 001``: seed 001's four Chen–Lee–Feng designs, Johansson's reference and the law on the
 UArm II in configuration AAA, through the nodes in lockstep → ``OUT/design.json``,

@@ -231,10 +231,13 @@ def run_one(run: StudyRun, domain: int | None = None,
 
 def run_all(options: StudyOptions, design: Callable[[], Path],
             on_progress: Callable[[str, float], None] | None = None,
-            on_done: Callable[[dict[str, Any]], None] | None = None) -> tuple[list[dict[str, Any]], list[RunScore]]:
+            on_done: Callable[[dict[str, Any]], None] | None = None,
+            ) -> tuple[list[dict[str, Any]], list[RunScore], list[Path]]:
     """Run every law × disturbance, ``options.jobs`` at a time; returns the run records (in (law,
-    disturbance) order) and the scores of those that could be scored. A run that fails is
-    reported through ``on_done`` as it finishes, like any other, and the others go on.
+    disturbance) order), the scores of those that could be scored and, with figures, each law's
+    figure (the seed's Figs. 4–7), drawn as soon as that law's runs are done, beside the runs still
+    going. A run that fails is reported through ``on_done`` as it finishes, like any other, and the
+    others go on.
 
     ``design()`` returns the design file; with parallel jobs the ``ct`` runs, which need none,
     start while it is being computed. ``on_progress(label, fraction)`` reports the progress of a
@@ -252,10 +255,20 @@ def run_all(options: StudyOptions, design: Callable[[], Path],
                         options.storage, options.realtime, str(options.config) if options.config else None,
                         options.figures, options.rig)
 
-    def done(index: int, result: tuple[dict[str, Any], RunScore | None]) -> None:
+    left = {law: sum(1 for c in combos if c[0] == law) for law in options.laws}
+    figure_jobs: list[tuple[str, Any]] = []  # per law: its figures' paths, or a future of them
+
+    def done(index: int, result: tuple[dict[str, Any], RunScore | None],
+             submit: Callable[..., Any] | None = None) -> None:
         results[index] = result
         if on_done is not None:
             on_done(result[0])
+        law = combos[index][0]
+        left[law] -= 1
+        plotted = [r["bag"] for i, (r, _) in sorted(results.items()) if combos[i][0] == law and "figure" in r]
+        if options.figures and left[law] == 0 and plotted:
+            args = (plotted, options.output / "figures")
+            figure_jobs.append((law, submit(plot_law_bags, *args) if submit else plot_law_bags(*args)))
 
     if options.jobs <= 1:
         design_file = design()
@@ -284,12 +297,14 @@ def run_all(options: StudyOptions, design: Callable[[], Path],
                                    "bag": str(options.output / "bags" / f"{law}_{disturbance}"),
                                    "plant_time_s": None, "complete": False,
                                    "fault_reason": f"{type(error).__name__}: {error}"}, None)
-                    done(index, result)
+                    done(index, result, pool.submit)
+                figure_jobs[:] = [(law, job.result()) for law, job in figure_jobs]
             except KeyboardInterrupt:  # the workers ignore it and finish their run; nothing new starts
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise
     ordered = [results[i] for i in range(len(combos))]
-    return [r for r, _ in ordered], [s for _, s in ordered if s is not None]
+    law_figures = [f for _, paths in sorted(figure_jobs, key=lambda job: options.laws.index(job[0])) for f in paths]
+    return [r for r, _ in ordered], [s for _, s in ordered if s is not None], law_figures
 
 
 def setpoint_text(runs: list[dict[str, Any]]) -> str:
@@ -326,15 +341,14 @@ def run_study(options: StudyOptions, log: Callable[[str], None],
         return designed["file"]
 
     t_runs = time.perf_counter()
-    runs, scores = run_all(options, design, on_progress, on_done)
+    runs, scores, law_figures = run_all(options, design, on_progress, on_done)
     runs_time = time.perf_counter() - t_runs
     design_file, design_time = designed["file"], designed["time"]
     t5_text, t5_data = table5(json.loads(Path(design_file).read_text()))
     tables = format_tables(scores, paper=True)
     scoring_time = sum(r["scoring_time_s"] for r in runs)
-    figures = [Path(r["figure"]) for r in runs if "figure" in r]
-    if options.figures:  # one figure per law (the seed's Figs. 4–7) from the bags plotted per run
-        figures = plot_law_bags([r["bag"] for r in runs if "figure" in r], out / "figures") + figures
+    figures = law_figures + [Path(r["figure"]) for r in runs if "figure" in r]
+    if options.figures:
         figures.append(plot_comparison(scores, out / "figures" / "comparison.png", paper=True))
     total = time.perf_counter() - wall0
     simulated = sum(r["plant_time_s"] or 0.0 for r in runs)
