@@ -655,7 +655,11 @@ def test_ctrl_c_stops_design_with_one_line_exit_130_and_no_file(tmp_path):
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, (stdout, stderr)
-    assert stderr.strip() == "design: interrupted" and "Traceback" not in stdout + stderr, stderr
+    # stderr: design's progress lines (issue 22: one per phase x method ended so far; how many
+    # depends on the machine's speed), then the one line of the interruption
+    *progress, last = stderr.strip().splitlines()
+    assert last == "design: interrupted" and "Traceback" not in stdout + stderr, stderr
+    assert all(line.startswith("design: phase ") for line in progress), stderr
     assert not any(tmp_path.iterdir())  # no design file, no temporary one
 
 

@@ -77,7 +77,8 @@ def progress_line(step: DesignProgress) -> str:
 
 
 def _print_progress(step: DesignProgress) -> None:
-    print(progress_line(step), file=sys.stderr, flush=True)
+    sys.stderr.write(progress_line(step) + "\n")  # one write: a Ctrl-C cannot fall between line and newline
+    sys.stderr.flush()
 
 
 @command
