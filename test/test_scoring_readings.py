@@ -12,11 +12,11 @@ from uarm_control.scoring import plots as plots_module
 from uarm_control.scoring.readings import (
     command_integral,
     format_readings,
-    moving_mean,
     readings_of,
     torque_integral,
     until,
 )
+from uarm_control.scoring.smoothing import moving_average
 
 #: Seed 000, Table 6 (no disturbance), typed from the paper: (E_τ N·m·s, L2 as printed).
 SEED_TABLE_6 = {"h2": (1.78, 4.9), "hinf": (1.09, 3.6), "h2hinf": (1.41, 3.1), "mu": (1.31, 3.8)}
@@ -116,13 +116,13 @@ def test_torque_integrals_in_closed_form():
 
 def test_moving_mean_removes_the_alternation_after_one_window():
     x = np.column_stack([0.3 + 0.1 * (-1.0) ** np.arange(40), np.arange(40.0)])
-    mean = moving_mean(x, 10)
+    mean = moving_average(np.arange(40) * 1_000_000, x, 0.010, trailing=True)  # 10 samples at 1 kHz
     np.testing.assert_allclose(mean[9:, 0], 0.3, rtol=0, atol=1e-15)
     # the first samples average what there is: 0.3 + 0.1 / (i + 1) for even i, 0.3 for odd i
     np.testing.assert_allclose(mean[:9, 0], [0.3 + (0.1 / (i + 1) if i % 2 == 0 else 0.0) for i in range(9)])
     np.testing.assert_allclose(mean[9:, 1], np.arange(9, 40) - 4.5)  # a ramp lags by half the window
     with pytest.raises(ValueError):
-        moving_mean(x, 0)
+        moving_average(np.arange(40) * 1_000_000, x, 0.0, trailing=True)
 
 
 def test_readings_of_a_run_in_closed_form():

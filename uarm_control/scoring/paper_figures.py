@@ -25,7 +25,6 @@ from .bagdata import RunData, experiment_window, load_run
 from .metrics import score_run
 from .paper import DISTURBANCE_TABLES, law_name
 from .plots import RAW_NOTE, disturbed_joints, draw_torque, driven_joints, mark_phases, phase_changes, torque_limits
-from .smoothing import moving_average
 
 __all__ = ["PAPER_FIGURE", "law_figure", "law_figure_name", "plot_law", "plot_laws", "plot_law_bags"]
 
@@ -129,9 +128,9 @@ def law_figure(runs: Sequence[RunData]) -> Figure:
     for row, j in enumerate(driven):
         for run, color in zip(runs, colors):  # the raw traces under every mean
             draw_torque(axes[row, 1], run, j, color, None, mean=False, raw_alpha=RAW_ALPHA / len(runs) ** 0.5)
-        for run, color, width in zip(runs, colors, _widths(len(runs))):
-            draw_torque(axes[row, 1], run, j, color, None, raw=False, linewidth=width)
-        axes[row, 1].set_ylim(*torque_limits([moving_average(r.stamps_ns, r.effort[:, j]) for r in runs]))
+        means = [draw_torque(axes[row, 1], run, j, color, None, raw=False, linewidth=width)
+                 for run, color, width in zip(runs, colors, _widths(len(runs)))]
+        axes[row, 1].set_ylim(*torque_limits(means))
         axes[row, 1].set_ylabel(f"τ{j + 1} (N·m)")
     if disturbed:
         axis = axes[len(driven), 1]

@@ -57,15 +57,19 @@ LABEL_BOX = {"boxstyle": "square,pad=0.1", "facecolor": "white",
 
 def draw_torque(axis: plt.Axes, run: RunData, joint: int, color: str, label: str | None, *,
                 raw: bool = True, mean: bool = True, raw_alpha: float = RAW_STYLE["alpha"],
-                linewidth: float = 1.4) -> None:
+                linewidth: float = 1.4) -> np.ndarray | None:
     """Joint ``joint``'s torque of ``run`` on ``axis``: the raw samples thin and light (``raw``),
     their :data:`~.smoothing.TORQUE_MEAN_S` moving average (:func:`~.smoothing.moving_average`,
-    ``mean``) over them. Several runs on one axis: draw all raw traces first, then the means."""
+    ``mean``) over them. Several runs on one axis: draw all raw traces first, then the means.
+    Returns the mean drawn (for :func:`torque_limits`), ``None`` without one."""
     t = run.time_s
     if raw:
         axis.plot(t, run.effort[:, joint], color=color, linewidth=RAW_STYLE["linewidth"], alpha=raw_alpha)
-    if mean:
-        axis.plot(t, moving_average(run.stamps_ns, run.effort[:, joint]), color=color, linewidth=linewidth, label=label)
+    if not mean:
+        return None
+    average = moving_average(run.stamps_ns, run.effort[:, joint])
+    axis.plot(t, average, color=color, linewidth=linewidth, label=label)
+    return average
 
 
 def driven_joints(runs: Sequence[RunData]) -> list[int]:
@@ -81,10 +85,10 @@ def disturbed_joints(run: RunData) -> list[int]:
     return [j for j in range(d.shape[1]) if np.any(np.nan_to_num(d[:, j]) != 0.0)]
 
 
-def torque_limits(values: Sequence[np.ndarray], margin: float = 0.15) -> tuple[float, float]:
-    """y limits that hold every moving average in ``values`` (the raw chatter may leave the axes:
-    the figures are about the mean), widened by ``margin`` of their span on both sides."""
-    finite = [v[np.isfinite(v)] for v in values]
+def torque_limits(values: Sequence[np.ndarray | None], margin: float = 0.15) -> tuple[float, float]:
+    """y limits that hold every moving average in ``values`` (``None``s skipped; the raw chatter may
+    leave the axes: the figures are about the mean), widened by ``margin`` of their span on both sides."""
+    finite = [v[np.isfinite(v)] for v in values if v is not None]
     finite = [v for v in finite if v.size]
     if not finite:
         return -1.0, 1.0
@@ -130,7 +134,7 @@ def plot_run(run: RunData, path: Path | str, score: RunScore | None = None) -> P
     t = run.time_s
     figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(9.0, 6.0))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    means = []
+    means: list[np.ndarray | None] = []
     for j, joint in enumerate(run.joint_names):
         color = colors[j % len(colors)]
         top.plot(t, np.degrees(run.position[:, j]), color=color, label=f"q{j + 1} ({joint})")
@@ -138,8 +142,7 @@ def plot_run(run: RunData, path: Path | str, score: RunScore | None = None) -> P
             top.plot(t, np.degrees(run.reference[:, j]), color=color, linestyle="--", linewidth=1.0,
                      label=f"q{j + 1} reference")
     for j in driven_joints([run]):  # a passive joint's zero torque would hide the disturbance's zero
-        draw_torque(bottom, run, j, colors[j % len(colors)], f"τ{j + 1}, {MEAN_LABEL}")
-        means.append(moving_average(run.stamps_ns, run.effort[:, j]))
+        means.append(draw_torque(bottom, run, j, colors[j % len(colors)], f"τ{j + 1}, {MEAN_LABEL}"))
     for j in disturbed_joints(run):
         assert run.disturbance_torque is not None  # disturbed_joints found some
         bottom.plot(t, run.disturbance_torque[:, j], color="black", linestyle="--", linewidth=1.0,

@@ -11,8 +11,9 @@ not say, and what each reading here takes instead of the contract's (:mod:`.metr
   joints whose effort is zero throughout — passive — are not counted);
 - ``T_f``: the contract's is the experiment window (5 s, seed000.FINAL_TIME, not printed);
   ``*_until`` stop at ``until_s`` (default 4 s, the end of the last printed trajectory time T2);
-- chatter: ``E_tau_mean`` integrates the torque averaged over ``mean_s`` (10 ms) per joint, i.e. the
-  effort without its kHz band — not a reading of the seed, a measure of how much of E_τ is chatter.
+- chatter: ``E_tau_mean`` integrates the torque averaged over the trailing ``mean_s`` (10 ms) per
+  joint (:func:`.smoothing.moving_average`), i.e. the effort without its kHz band — not a reading
+  of the seed, a measure of how much of E_τ is chatter.
 
 Every integral uses the contract's rule (right endpoint over the recorded periods, :mod:`.metrics`).
 """
@@ -28,8 +29,9 @@ from .. import seed000
 from .bagdata import RunData
 from .metrics import periods_s, score_run
 from .paper import law_name, paper_value
+from .smoothing import moving_average
 
-__all__ = ["Readings", "readings_of", "torque_integral", "command_integral", "moving_mean", "until",
+__all__ = ["Readings", "readings_of", "torque_integral", "command_integral", "until",
            "format_readings"]
 
 #: ``T_f`` of the ``*_until`` readings: the end of the seed's last trajectory time (T2 = [2.0 4.0] s).
@@ -58,17 +60,6 @@ def command_integral(stamps_ns: np.ndarray, command: np.ndarray, effort: np.ndar
     u = np.nan_to_num(np.asarray(command, dtype=float)[:-1], nan=0.0)
     driven = np.any(np.asarray(effort, dtype=float) != 0.0, axis=0)
     return float(np.sum(np.abs(u[:, driven]).sum(axis=1) * periods_s(stamps_ns)))
-
-
-def moving_mean(values: np.ndarray, samples: int) -> np.ndarray:
-    """Trailing mean over ``samples`` samples per column (fewer at the start), shape kept."""
-    x = np.asarray(values, dtype=float)
-    if samples < 1:
-        raise ValueError(f"samples must be >= 1, got {samples}")
-    total = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
-    k = np.arange(1, x.shape[0] + 1)
-    lo = np.maximum(k - samples, 0)
-    return (total[k] - total[lo]) / (k - lo)[:, None]
 
 
 def until(run: RunData, seconds: float) -> RunData:
@@ -103,8 +94,7 @@ class Readings:
 def readings_of(run: RunData, until_s: float = UNTIL_S, mean_s: float = MEAN_S) -> Readings:
     """Every reading of ``run`` (an experiment window, as the study scores it)."""
     score, short = score_run(run), score_run(until(run, until_s))
-    step = float(np.median(periods_s(run.stamps_ns)))
-    mean = moving_mean(run.effort, max(1, round(mean_s / step)))
+    mean = moving_average(run.stamps_ns, run.effort, mean_s, trailing=True)
     command = None if run.command is None else command_integral(run.stamps_ns, run.command, run.effort)
     return Readings(bag=run.bag, controller=run.controller, disturbance=run.disturbance, E_tau=score.E_tau,
                     E_tau_euclidean=torque_integral(run.stamps_ns, run.effort, "euclidean"),
