@@ -7,7 +7,6 @@ The plant only advances when a client commands it (lockstep) or holds still with
 ``ros2 launch uarm_control rig.launch.py --show-args`` lists the arguments; what each node is
 given, and why: ``uarm_control.launching`` (RIG_ARGUMENTS, rig_nodes).
 """
-import tempfile
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
@@ -15,25 +14,14 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch_ros.actions import Node
 
-from uarm_control.launching import PACKAGE, RIG_ARGUMENTS, rig_nodes, write_params_file
+from uarm_control.launching import PACKAGE, RIG_ARGUMENTS, argument_actions, node_actions, rig_nodes
 
 
 def _nodes(context):
-    """The nodes, once the arguments are known; each node's parameters in a params file of its own."""
-    share = Path(get_package_share_directory(PACKAGE))
-    directory = Path(tempfile.mkdtemp(prefix="uarm_launch_"))
-    actions = []
-    for node in rig_nodes(context.launch_configurations, share):
-        namespace = {"namespace": node.namespace} if node.namespace else {}
-        actions.append(Node(package=node.package, executable=node.executable, output="screen",
-                            parameters=[str(write_params_file(directory, node))],
-                            arguments=list(node.arguments), remappings=list(node.remappings), **namespace))
-    return actions
+    """The nodes, once the arguments are known."""
+    return node_actions(rig_nodes(context.launch_configurations, Path(get_package_share_directory(PACKAGE))), Node)
 
 
 def generate_launch_description():
-    arguments = [DeclareLaunchArgument(argument.name, default_value=argument.default,
-                                       description=argument.description,
-                                       **({"choices": list(argument.choices)} if argument.choices else {}))
-                 for argument in RIG_ARGUMENTS]
-    return LaunchDescription([*arguments, OpaqueFunction(function=_nodes)])
+    return LaunchDescription([*argument_actions(RIG_ARGUMENTS, DeclareLaunchArgument),
+                              OpaqueFunction(function=_nodes)])

@@ -1,8 +1,10 @@
 """What ``launch/experiment.launch.py`` and ``launch/rig.launch.py`` start, as plain data (no ROS).
 
-The launch files declare :data:`EXPERIMENT_ARGUMENTS` / :data:`RIG_ARGUMENTS` and turn each
-:class:`NodeLaunch` of :func:`experiment_nodes` / :func:`rig_nodes` into a ``launch_ros`` Node, its
-parameters written to a params file of its own (:func:`write_params_file`). Kept here, not in the
+The launch files declare :data:`EXPERIMENT_ARGUMENTS` / :data:`RIG_ARGUMENTS`
+(:func:`argument_actions`) and turn each :class:`NodeLaunch` of :func:`experiment_nodes` /
+:func:`rig_nodes` into a ``launch_ros`` Node (:func:`node_actions`), its parameters written to a
+params file of its own (:func:`write_params_file`); they pass in the ``launch`` classes, which this
+module never imports. Kept here, not in the
 launch files, so that it is typed, linted and tested without ``launch`` installed.
 
 Two choices follow from how ROS resolves names:
@@ -19,7 +21,8 @@ Two choices follow from how ROS resolves names:
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -256,3 +259,21 @@ def write_params_file(directory: Path, launch: NodeLaunch) -> Path:
     path = Path(directory) / f"{launch.executable}.yaml"
     path.write_text(yaml.safe_dump(params_document(launch), sort_keys=False))
     return path
+
+
+def argument_actions(arguments: Sequence[Argument], declare: Callable[..., Any]) -> list[Any]:
+    """``declare(name, default_value=…, description=…, choices=…)`` (``launch.actions.DeclareLaunchArgument``)
+    of each of ``arguments``."""
+    return [declare(argument.name, default_value=argument.default, description=argument.description,
+                    **({"choices": list(argument.choices)} if argument.choices else {}))
+            for argument in arguments]
+
+
+def node_actions(nodes: Sequence[NodeLaunch], node: Callable[..., Any]) -> list[Any]:
+    """``node(package=…, executable=…, …)`` (``launch_ros.actions.Node``) of each of ``nodes``, its
+    parameters in a params file of its own (in a new temporary directory), its output on the screen."""
+    directory = Path(tempfile.mkdtemp(prefix="uarm_launch_"))
+    return [node(package=launch.package, executable=launch.executable, output="screen",
+                 parameters=[str(write_params_file(directory, launch))], arguments=list(launch.arguments),
+                 remappings=list(launch.remappings), **({"namespace": launch.namespace} if launch.namespace else {}))
+            for launch in nodes]
